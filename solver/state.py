@@ -19,6 +19,10 @@ bits   mask    meaning
 16-31          mk block index (position of the block in Case.xml ``<particles>``)
 ====== ======= ==========================================================================================
 
+Memory: the interaction arrays (``posl``, ``acerho``, ``viscdt``) and the sort buffers (``sortval``, ``scratch``) are
+never alive at the same time, so they share one ``work`` block (:data:`WORK_VIEWS`); the Verlet layout costs 108 bytes
+per particle of capacity (Symplectic 132), below the 110 of the performance issue for the benchmark's Verlet runs.
+
 Positions: ``pos`` is float64 (the integration state, DualSPHysics semantics); after every sort the interaction copy
 ``posl`` (float32 vec4) holds the position relative to the corner of the particle's cell (size >= 2h) in ``xyz`` and
 the Tait pressure in ``w``, so a neighbour costs one 16-byte load and float rounding is relative to 2h, not to the
@@ -106,12 +110,8 @@ FIELDS: tuple[Field, ...] = (
     Field("code", wp.uint32, 4, "always", True, "bit fields, see module docstring"),
     Field("pos", wp.vec3d, 24, "always", True, "position [m], float64 integration state"),
     Field("velrho", wp.vec4, 16, "always", True, "velocity [m/s] in xyz, density [kg/m^3] in w"),
-    Field("posl", wp.vec4, 16, "always", False, "cell-local position [m] in xyz, pressure [Pa] in w"),
-    Field("acerho", wp.vec4, 16, "always", False, "interaction acceleration (no gravity) xyz, drho/dt in w"),
-    Field("viscdt", wp.float32, 4, "always", False, "max_b (v_ab.r_ab)/(r^2+eta2), >= 0 [1/s]"),
     Field("sortkey", wp.int32, 8, "always", False, "cell sort key (2 per particle: radix-sort buffer)"),
-    Field("sortval", wp.int32, 8, "always", False, "sort permutation (2 per particle: radix-sort buffer)"),
-    Field("scratch", wp.vec3d, 24, "always", False, "gather buffer of the sort, viewed per dtype"),
+    Field("work", wp.float32, 36, "always", False, "interaction arrays or sort buffers, see WORK_VIEWS"),
     Field("velrho_m1", wp.vec4, 16, "verlet", True, "Verlet velocity/density at step n-1"),
     Field("pos_pre", wp.vec3d, 24, "symplectic", True, "Symplectic position at step n"),
     Field("velrho_pre", wp.vec4, 16, "symplectic", True, "Symplectic velocity/density at step n"),
@@ -119,6 +119,45 @@ FIELDS: tuple[Field, ...] = (
     Field("tau_new", vec6, 24, "sps", False, "SPS stress written by the current interaction"),
     Field("shift", wp.vec4, 16, "shifting", False, "shifting gradC xyz and divr w, then displacement xyz [m]"),
 )
+
+
+@dataclass(frozen=True)
+class WorkView:
+    """One array living inside the ``work`` block.
+
+    The interaction arrays are written after a sort and consumed by the update before the next sort; the sort buffers
+    live only inside the sort. So the two groups share the same bytes (36 per particle instead of 72).
+
+    Attributes:
+        name: attribute name on :class:`ParticleState`.
+        dtype: Warp dtype of one element.
+        offset: byte offset per particle of capacity (the view starts at ``offset * capacity`` bytes).
+        per_particle: elements per particle of capacity.
+        phase: ``"interaction"`` (sort end -> update) or ``"sort"`` (inside the sort only).
+        doc: what it holds.
+    """
+
+    name: str
+    dtype: object
+    offset: int
+    per_particle: int
+    phase: str
+    doc: str
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes per particle of capacity."""
+        return wp.types.type_size_in_bytes(self.dtype) * self.per_particle
+
+
+WORK_VIEWS: tuple[WorkView, ...] = (
+    WorkView("posl", wp.vec4, 0, 1, "interaction", "cell-local position [m] in xyz, pressure [Pa] in w"),
+    WorkView("acerho", wp.vec4, 16, 1, "interaction", "interaction acceleration (no gravity) xyz, drho/dt in w"),
+    WorkView("viscdt", wp.float32, 32, 1, "interaction", "max_b (v_ab.r_ab)/(r^2+eta2), >= 0 [1/s]"),
+    WorkView("sortval", wp.int32, 0, 2, "sort", "sort permutation (2 per particle: radix-sort buffer)"),
+    WorkView("scratch", wp.vec3d, 8, 1, "sort", "gather buffer of the sort, viewed per dtype (<= 24 bytes)"),
+)
+_SCRATCH = WORK_VIEWS[-1]
 
 
 def active_fields(options: set[str] | frozenset[str]) -> tuple[Field, ...]:
@@ -172,8 +211,16 @@ class ParticleState:
         self.fields = active_fields(self.options)
         for f in self.fields:
             length = self.capacity * (2 if f.name in ("sortkey", "sortval") else 1)
+            if f.name == "work":
+                length = self.capacity * f.nbytes // 4
             setattr(self, f.name, wp.zeros(length, dtype=f.dtype, device=self.device))
+        for v in WORK_VIEWS:
+            setattr(self, v.name, self._work_view(v.offset, v.dtype, self.capacity * v.per_particle))
         self._views: dict[object, wp.array] = {}
+
+    def _work_view(self, offset: int, dtype: object, length: int) -> wp.array:
+        """An array of ``dtype`` over the ``work`` block from byte ``offset * capacity`` (no copy, not owning)."""
+        return wp.array(ptr=self.work.ptr + offset * self.capacity, dtype=dtype, shape=(length,), device=self.device)
 
     @property
     def bytes_per_particle(self) -> int:
@@ -181,8 +228,8 @@ class ParticleState:
         return sum(f.nbytes for f in self.fields)
 
     def has(self, name: str) -> bool:
-        """Whether the array ``name`` is allocated in this run."""
-        return any(f.name == name for f in self.fields)
+        """Whether the array ``name`` is allocated in this run (a table row or a view of the work block)."""
+        return any(f.name == name for f in self.fields) or any(v.name == name for v in WORK_VIEWS)
 
     def sorted_fields(self) -> tuple[Field, ...]:
         """Rows carried through the cell sort (gathered into the new order)."""
@@ -192,10 +239,9 @@ class ParticleState:
         """The sort scratch buffer seen as an array of ``dtype`` (element size <= 24 bytes), capacity long."""
         if dtype not in self._views:
             size = wp.types.type_size_in_bytes(dtype)
-            if size > 24:
-                raise ValueError(f"scratch view of {dtype} ({size} bytes) exceeds the 24-byte scratch row")
-            self._views[dtype] = wp.array(ptr=self.scratch.ptr, dtype=dtype, shape=(self.capacity,),
-                                          device=self.device)
+            if size > _SCRATCH.nbytes:
+                raise ValueError(f"scratch view of {dtype} ({size} bytes) exceeds the {_SCRATCH.nbytes}-byte scratch row")
+            self._views[dtype] = self._work_view(_SCRATCH.offset, dtype, self.capacity)
         return self._views[dtype]
 
     def upload(self, name: str, values: np.ndarray, start: int = 0) -> None:

@@ -42,9 +42,10 @@ def test_verlet_first_step_uses_two_dt(device):
     st = sim.state
     idp0 = st.download("idp")
     pos0 = st.download("pos")
+    sim.interact()  # the step's own interaction (deterministic); acerho does not survive the step's sort
+    a = st.download("acerho")[:, :3].astype(np.float64)  # interaction order = order before the step's sort
     sim.step()
     dt = float(sim.ctl_f.numpy()[CF_DT])
-    a = st.download("acerho")[:, :3].astype(np.float64)  # interaction order = order before the step's sort
     g = np.array(cfg.constants.gravity)
     order = np.argsort(st.download("idp"))
     vel1 = st.download("velrho")[order][np.argsort(np.argsort(idp0))][:, :3]

@@ -5,8 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import warp as wp
+
 from solver.state import (
     FIELDS,
+    WORK_VIEWS,
     OPTIONS,
     ParticleState,
     active_fields,
@@ -18,10 +21,31 @@ from solver.state import (
 
 
 def test_bytes_per_particle_budget():
-    """The default layouts stay under 200 bytes/particle (a later issue targets 110)."""
-    assert bytes_per_particle({"verlet"}) < 200
-    assert bytes_per_particle({"symplectic"}) < 200
+    """The Verlet layout (the benchmark's) meets the performance issue's 110 bytes/particle; the others stay < 200."""
+    assert bytes_per_particle({"verlet"}) == 108
+    assert bytes_per_particle({"symplectic"}) == 132
     assert bytes_per_particle({"symplectic", "shifting"}) < 200
+
+
+def test_work_views_fit_and_do_not_overlap_within_a_phase():
+    """Views of one phase never share bytes; every view lies inside the work block."""
+    work = next(f for f in FIELDS if f.name == "work")
+    for phase in ("interaction", "sort"):
+        spans = sorted((v.offset, v.offset + v.nbytes) for v in WORK_VIEWS if v.phase == phase)
+        assert all(a[1] <= b[0] for a, b in zip(spans, spans[1:]))
+        assert spans[-1][1] <= work.nbytes
+
+
+def test_work_views_alias_the_block(device):
+    """posl and the sort permutation share bytes (the point of the block); scratch views start after sortval."""
+    st = ParticleState(8, {"verlet"}, device)
+    assert st.posl.ptr == st.work.ptr == st.sortval.ptr
+    assert st.acerho.ptr == st.work.ptr + 16 * 8 and st.viscdt.ptr == st.work.ptr + 32 * 8
+    assert st.scratch_view(wp.vec3d).ptr == st.work.ptr + 8 * 8
+    st.upload("posl", np.ones((8, 4), np.float32))
+    assert np.all(st.work.numpy()[:32] == 1.0)
+    with pytest.raises(ValueError):
+        st.scratch_view(wp.types.vector(length=8, dtype=wp.float32))
 
 
 def test_table_consistency():
