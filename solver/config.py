@@ -169,6 +169,7 @@ class SolverConfig:
     periodic: Periodic = field(default_factory=Periodic)
     domain: Domain = field(default_factory=Domain)
     save_extra_parts: str = ""
+    cell_div: int = 1
     case_path: str = ""
     warnings: tuple[str, ...] = ()
 
@@ -179,6 +180,7 @@ class SolverConfig:
         _check_choice("DensityDT", self.density_dt, tuple(DDT))
         _check_choice("Shifting", self.shifting, tuple(SHIFTING))
         _check_choice("Boundary", self.boundary, tuple(BOUNDARY))
+        _check_choice("CellMode divisor", self.cell_div, (1, 2))
         if self.verlet_steps < 1:
             raise ConfigError(f"parameter VerletSteps={self.verlet_steps}: expected an integer >= 1")
         if self.visco < 0:
@@ -221,8 +223,8 @@ class SolverConfig:
 
     @property
     def scell(self) -> float:
-        """Cell size (CellMode full): 2h [m]."""
-        return 2.0 * self.constants.h
+        """Cell size: 2h (CellMode full, cell_div 1) or h (CellMode half, cell_div 2) [m]."""
+        return 2.0 * self.constants.h / self.cell_div
 
     @property
     def mov_limit(self) -> float:
@@ -298,6 +300,8 @@ _INERT = {"RigidAlgorithm", "FtPause", "FtIgnoreRadius", "FtSaveAce", "TimeOutEx
 _PERIODIC_KEYS = ("XPeriodicIncY", "XPeriodicIncZ", "YPeriodicIncX", "YPeriodicIncZ", "ZPeriodicIncX",
                   "ZPeriodicIncY", "XYPeriodic", "XZPeriodic", "YZPeriodic")
 _OVERRIDE_ONLY = {"cflnumber", "CellMode"}
+#: CellMode -> cells per 2h (sph-core.md 8.1: ScellDiv)
+_CELL_DIV = {"full": 1, "2h": 1, "half": 2, "h": 2}
 #: <execution><special> sections that change the physics and are not implemented by this engine
 _SPECIAL_UNSUPPORTED = ("damping", "accinputs", "wavepaddles", "mlayerpistons", "relaxationzones", "chrono",
                         "moorings", "forcepoints", "flexstrucs", "shifting", "timeout", "boundextrap", "boundcorr",
@@ -564,8 +568,9 @@ def load_config(case: Any, overrides: Mapping[str, str] | None = None) -> Solver
             cfl = p.as_float()
         elif key == "CellMode":
             cell_mode = p.text.lower()
-            if cell_mode not in ("full", "2h"):
-                raise ConfigError(f"{p.origin}CellMode {p.text!r} is not supported yet (only full / 2h)")
+            if cell_mode not in _CELL_DIV:
+                raise ConfigError(f"{p.origin}CellMode {p.text!r}: expected one of full, 2h, half, h")
+            values["cell_div"] = _CELL_DIV[cell_mode]
         else:
             warnings.append(f"unknown parameter {key!r} ignored")
     for key in ("XYPeriodic", "XZPeriodic", "YZPeriodic"):

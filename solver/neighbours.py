@@ -11,8 +11,12 @@ Periodic axes use wrapped cell indices instead of copies: the period L is split 
 of size ``L/nc >= 2h``, so a neighbour in the wrapped cell ``c+o`` is at ``posl_b + o*scell`` in the frame of a and
 the pair offset needs no period vector.
 
-The iteration is a ``@wp.func`` returning the particle range of one stencil cell (:func:`cell_range`); a pass loops
-over the 3 (2D: z) x 3 (3D: y) rows and the 3 cells of each row, which are consecutive keys (x fastest).
+Cells are 2h (CellMode full, ``sdiv`` = 1) or h (half, ``sdiv`` = 2) wide; the stencil reaches ``sdiv`` cells on each
+side. A pass loops over the stencil's rows ((2 sdiv + 1) in 2-D, (2 sdiv + 1)^2 in 3-D; :func:`row_offset`) and visits
+each row's cells as ONE contiguous particle range (x is the fastest key index, sph-core.md 8.3; :func:`row_segment`):
+fewer loops, and the threads of a warp diverge over a row's total instead of cell by cell. The cell-local positions
+need each neighbour's x cell offset, which the range's cell boundaries give (:func:`row_ox_full` / :func:`row_ox_half`:
+two or four integer compares, no extra load). A periodic x axis wraps the row, so there each cell is its own segment.
 """
 
 # no `from __future__ import annotations`: Warp resolves kernel annotations at definition time
@@ -46,7 +50,14 @@ class Grid:
     py: int
     pz: int
     dim: int
-    nstencil: int
+    sdiv: int
+    nrows: int
+    nseg: int
+
+
+#: one stencil row's particle range: start, end, x offset of its first cell, the 4 following cells' first indices
+#: (``end`` where the row has no such cell), unused
+RowRange = wp.types.vector(length=8, dtype=wp.int32)
 
 
 @wp.func
@@ -92,33 +103,71 @@ def _wrap(c: int, n: int, periodic: int) -> int:
 
 
 @wp.func
-def cell_range(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, ox: int, oy: int, oz: int,
-               space: int) -> wp.vec2i:
-    """Particle index range [start, end) of the stencil cell ``cell + (ox, oy, oz)`` in key space ``space``.
-
-    ``space`` is 0 for boundary particles and ``nct`` for fluid particles; an offset outside a non-periodic axis
-    gives an empty range. The neighbour b of this cell is at ``posl_b + (ox, oy, oz) * scell`` in a's cell frame.
-    """
-    cx = _wrap(cell[0] + ox, grid.ncx, grid.px)
-    cy = _wrap(cell[1] + oy, grid.ncy, grid.py)
-    cz = _wrap(cell[2] + oz, grid.ncz, grid.pz)
-    if cx < 0 or cy < 0 or cz < 0:
-        return wp.vec2i(0, 0)
-    k = space + cx + grid.ncx * (cy + grid.ncy * cz)
-    return wp.vec2i(begin[k], begin[k + 1])
+def row_offset(grid: Grid, r: int) -> wp.vec2i:
+    """(oy, oz) of stencil row r in [0, nrows): y fastest (2-D: oy = 0), the order of the former cell-by-cell loop."""
+    w = 2 * grid.sdiv + 1
+    if grid.dim == 2:
+        return wp.vec2i(0, r - grid.sdiv)
+    return wp.vec2i(r % w - grid.sdiv, r / w - grid.sdiv)
 
 
 @wp.func
-def stencil_offset(grid: Grid, c: int) -> wp.vec3i:
-    """Offset (ox, oy, oz) of stencil cell c in [0, nstencil): x fastest, so each row's 3 cells are consecutive keys.
+def row_segment(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, oy: int, oz: int, space: int,
+                seg: int) -> RowRange:
+    """Particle range of segment ``seg`` (< nseg) of the stencil row ``(oy, oz)`` around ``cell`` in key space ``space``.
 
-    Passes loop ``for c in range(grid.nstencil)`` with a runtime bound on purpose: Warp unrolls constant-range loops
-    whose body holds ``wp.static`` calls, which would copy the pair body 9 (2-D) or 27 (3-D) times.
+    ``space`` is 0 for boundary particles and ``nct`` for fluid particles. Without a periodic x axis the row is one
+    segment: cells ``cx - sdiv .. cx + sdiv`` clipped to the grid, consecutive keys; with one, each wrapped cell is
+    a segment. A row outside a non-periodic y/z axis is empty.
     """
-    ox = c % 3 - 1
-    if grid.dim == 2:
-        return wp.vec3i(ox, 0, c / 3 - 1)
-    return wp.vec3i(ox, (c / 3) % 3 - 1, c / 9 - 1)
+    cy = _wrap(cell[1] + oy, grid.ncy, grid.py)
+    cz = _wrap(cell[2] + oz, grid.ncz, grid.pz)
+    if cy < 0 or cz < 0:
+        return RowRange()
+    row = space + grid.ncx * (cy + grid.ncy * cz)
+    xlo = int(0)
+    xhi = int(0)
+    oxlo = int(0)
+    if grid.px != 0:
+        xlo = _wrap(cell[0] - grid.sdiv + seg, grid.ncx, 1)
+        xhi = xlo
+        oxlo = seg - grid.sdiv
+    else:
+        xlo = wp.max(cell[0] - grid.sdiv, 0)
+        xhi = wp.min(cell[0] + grid.sdiv, grid.ncx - 1)
+        oxlo = xlo - cell[0]
+    end = begin[row + xhi + 1]
+    s1 = end
+    s2 = end
+    s3 = end
+    s4 = end
+    if xlo + 1 <= xhi:
+        s1 = begin[row + xlo + 1]
+    if xlo + 2 <= xhi:
+        s2 = begin[row + xlo + 2]
+    if xlo + 3 <= xhi:
+        s3 = begin[row + xlo + 3]
+    if xlo + 4 <= xhi:
+        s4 = begin[row + xlo + 4]
+    return RowRange(begin[row + xlo], end, oxlo, s1, s2, s3, s4, 0)
+
+
+@wp.func
+def row_ox_full(rr: RowRange, j: int) -> int:
+    """x cell offset of row particle j, CellMode full (a row spans at most 3 cells)."""
+    return rr[2] + wp.where(j >= rr[3], 1, 0) + wp.where(j >= rr[4], 1, 0)
+
+
+@wp.func
+def row_ox_half(rr: RowRange, j: int) -> int:
+    """x cell offset of row particle j, CellMode half (a row spans at most 5 cells)."""
+    return (rr[2] + wp.where(j >= rr[3], 1, 0) + wp.where(j >= rr[4], 1, 0) + wp.where(j >= rr[5], 1, 0)
+            + wp.where(j >= rr[6], 1, 0))
+
+
+def row_ox(cell_div: int):
+    """The x-offset function of a cell mode (``wp.static`` it into a pass)."""
+    return row_ox_half if cell_div == 2 else row_ox_full
 
 
 @wp.kernel
@@ -218,31 +267,36 @@ class CellGrid:
         grid: the :class:`Grid` struct for kernels.
     """
 
-    def __init__(self, dmin: np.ndarray, dmax: np.ndarray, kernel_size: float, dim: int,
-                 periodic: tuple[bool, bool, bool] = (False, False, False)) -> None:
+    def __init__(self, dmin: np.ndarray, dmax: np.ndarray, cell_size: float, dim: int,
+                 periodic: tuple[bool, bool, bool] = (False, False, False), cell_div: int = 1) -> None:
+        """Args: cell_size: smallest cell size, 2h / cell_div [m]; cell_div: 1 (CellMode full) or 2 (half)."""
         self.dmin = np.asarray(dmin, dtype=np.float64).copy()
         self.dmax = np.asarray(dmax, dtype=np.float64).copy()
         self.dim = dim
+        self.cell_div = int(cell_div)
+        if self.cell_div not in (1, 2):
+            raise ConfigError(f"cell divisor {cell_div}: expected 1 (CellMode full) or 2 (half)")
         self.periodic = tuple(bool(p) for p in periodic)
+        reach = 2 * self.cell_div + 1
         nc = []
         sc = []
         for ax in range(3):
             size = float(self.dmax[ax] - self.dmin[ax])
             if dim == 2 and ax == 1:
                 nc.append(1)
-                sc.append(max(size, kernel_size))
+                sc.append(max(size, cell_size))
                 continue
             if self.periodic[ax]:
-                n = int(math.floor(size / kernel_size))
-                if n < 3:
-                    raise ConfigError(f"periodic axis {'xyz'[ax]}: length {size:g} m gives {n} cells of >= 2h "
-                                      f"({kernel_size:g} m); at least 3 are needed (not supported yet)")
+                n = int(math.floor(size / cell_size))
+                if n < reach:
+                    raise ConfigError(f"periodic axis {'xyz'[ax]}: length {size:g} m gives {n} cells of "
+                                      f"{cell_size:g} m; at least {reach} are needed (not supported yet)")
                 nc.append(n)
                 sc.append(size / n)
             else:
-                n = max(1, int(math.ceil(size / kernel_size)))
+                n = max(1, int(math.ceil(size / cell_size)))
                 nc.append(n)
-                sc.append(kernel_size)
+                sc.append(cell_size)
         if dim == 2:
             # y is constant in 2-D: one cell spanning a symmetric band around the particles
             self.dmin[1] = self.dmin[1] - 0.5 * sc[1]
@@ -261,7 +315,9 @@ class CellGrid:
         g.nct = self.nct
         g.px, g.py, g.pz = (int(p) for p in self.periodic)
         g.dim = dim
-        g.nstencil = 9 if dim == 2 else 27
+        g.sdiv = self.cell_div
+        g.nrows = reach if dim == 2 else reach * reach
+        g.nseg = reach if self.periodic[0] else 1
         self.grid = g
 
     @property

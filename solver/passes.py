@@ -12,7 +12,7 @@ hand-over) have no variants and share this module.
 # no `from __future__ import annotations`: Warp resolves the kernel annotations (closure types) at definition time
 import warp as wp
 
-from .neighbours import Grid, cell_corner, cell_from_key, cell_range, stencil_offset
+from .neighbours import Grid, cell_corner, cell_from_key, row_offset, row_ox, row_segment
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
 from .physics.shifting import ShiftParams, shift_displacement
@@ -37,20 +37,22 @@ class ForceParams:
 _FORCE_PASSES: dict[tuple, object] = {}
 
 
-def force_key(smooth, visc, ddt, shift, boundary, dim: int) -> tuple:
-    """Cache key of a force variant: the option names and the dimension (structure only, no numbers)."""
-    return ("force", smooth.name, visc.name, ddt.name, shift.name, boundary.name, int(dim))
+def force_key(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1) -> tuple:
+    """Cache key of a force variant: the option names, the dimension and the cell mode (structure only, no numbers)."""
+    return ("force", smooth.name, visc.name, ddt.name, shift.name, boundary.name, int(dim), int(cell_div))
 
 
-def force_pass(smooth, visc, ddt, shift, boundary, dim: int):
-    """Return the interaction kernel for option classes (smoothing, viscosity, DDT, shifting, boundary) and dim.
+def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1):
+    """Return the interaction kernel for option classes (smoothing, viscosity, DDT, shifting, boundary), dim and
+    cell mode (``cell_div`` 1 = full, 2 = half: how many compares give a row neighbour's x cell offset).
 
     Kernel arguments: ``grid, begin, keys, ctl_i, posl, velrho, tau, fp, kp, vp, dp, acerho, viscdt, tau_new,
     shift``. Gather form (sph-core.md 8.3): each particle sums its own neighbours, no atomics. Boundary particles
     (the first npb) get only the continuity rate over fluid neighbours; fluid particles get a (no gravity, a_y = 0
     in 2-D), drho/dt with DDT, the viscous dt term, SPS tau (written to ``tau_new``) and the shifting sums.
     """
-    key = force_key(smooth, visc, ddt, shift, boundary, dim)
+    key = force_key(smooth, visc, ddt, shift, boundary, dim, cell_div)
+    ox_fn = row_ox(cell_div)
     if key in _FORCE_PASSES:
         return _FORCE_PASSES[key]
 
@@ -96,21 +98,24 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int):
         vdt = float(0.0)
         if i < npb:
             # wall particle: continuity over fluid neighbours only, m_b = m_f (sph-core.md 3.1)
-            for c in range(grid.nstencil):
-                o = stencil_offset(grid, c)
-                rng = cell_range(grid, begin, cell, o[0], o[1], o[2], grid.nct)
-                off = wp.vec3(float(o[0]) * grid.scell[0], float(o[1]) * grid.scell[1], float(o[2]) * grid.scell[2])
-                for j in range(rng[0], rng[1]):
-                    pb = posl[j]
-                    dx = wp.vec3(pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]) - off
-                    r2 = wp.dot(dx, dx)
-                    if r2 <= fp.ks2 and r2 >= 1.0e-18:
-                        fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
-                        vb4 = velrho[j]
-                        dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
-                        dot = wp.dot(dvel, dx)
-                        arho += fp.massf * dot * fac * (rhoa / vb4[3])
-                        vdt = wp.max(vdt, dot / (r2 + fp.eta2))
+            for row in range(grid.nrows):
+                oyz = row_offset(grid, row)
+                offy = float(oyz[0]) * grid.scell[1]
+                offz = float(oyz[1]) * grid.scell[2]
+                for seg in range(grid.nseg):
+                    rr = row_segment(grid, begin, cell, oyz[0], oyz[1], grid.nct, seg)
+                    for j in range(rr[0], rr[1]):
+                        pb = posl[j]
+                        offx = float(wp.static(ox_fn)(rr, j)) * grid.scell[0]
+                        dx = wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - offy, pa[2] - pb[2] - offz)
+                        r2 = wp.dot(dx, dx)
+                        if r2 <= fp.ks2 and r2 >= 1.0e-18:
+                            fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
+                            vb4 = velrho[j]
+                            dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
+                            dot = wp.dot(dvel, dx)
+                            arho += fp.massf * dot * fac * (rhoa / vb4[3])
+                            vdt = wp.max(vdt, dot / (r2 + fp.eta2))
             acerho[i] = wp.vec4(0.0, 0.0, 0.0, arho)
             viscdt[i] = vdt
             if wp.static(sps):
@@ -138,56 +143,59 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int):
                 space = 0
                 massb = fp.massb
                 viscof = vp.visco_bound
-            for c in range(grid.nstencil):
-                o = stencil_offset(grid, c)
-                rng = cell_range(grid, begin, cell, o[0], o[1], o[2], space)
-                off = wp.vec3(float(o[0]) * grid.scell[0], float(o[1]) * grid.scell[1], float(o[2]) * grid.scell[2])
-                for j in range(rng[0], rng[1]):
-                    pb = posl[j]
-                    dx = wp.vec3(pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]) - off
-                    r2 = wp.dot(dx, dx)
-                    if r2 <= fp.ks2 and r2 >= 1.0e-18:
-                        r = wp.sqrt(r2)
-                        fac = wp.static(fac_fn)(r, kp)
-                        fr = fac * dx
-                        vb4 = velrho[j]
-                        rhob = vb4[3]
-                        pressb = pb[3]
-                        dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
-                        volb = massb / rhob
-                        # continuity, rho_a V_b form (sph-core.md 3.1)
-                        arho += massb * wp.dot(dvel, fr) * (rhoa / rhob)
-                        vdt = wp.max(vdt, wp.dot(dvel, dx) / (r2 + fp.eta2))
-                        # pressure term (+ tensile correction with the cubic kernel)
-                        p1 = (pressa + pressb) / (rhoa * rhob)
-                        if wp.static(tensile):
-                            p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
-                        ace = ace - (massb * p1) * fr
-                        ace = ace + wp.static(visc_fn)(dx, r2, dvel, fac, rhoa, rhob, massb, viscof, vp)
-                        if wp.static(sps):
-                            g6 = g6 + wp.static(strain_fn)(dvel, fr, volb)
-                            tpair = taua
-                            if not wall:
-                                tpair = taua + tau[j]
-                            ace = ace + wp.static(stress_fn)(tpair, fr, massb)
-                        if wp.static(ddt_on):
-                            if wall:
-                                if wp.static(ddt_wall_cancel):
-                                    ddt_cancel = 1
-                                if wp.static(ddt_wall_include):
+            for row in range(grid.nrows):
+                oyz = row_offset(grid, row)
+                offy = float(oyz[0]) * grid.scell[1]
+                offz = float(oyz[1]) * grid.scell[2]
+                for seg in range(grid.nseg):
+                    rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, seg)
+                    for j in range(rr[0], rr[1]):
+                        pb = posl[j]
+                        offx = float(wp.static(ox_fn)(rr, j)) * grid.scell[0]
+                        dx = wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - offy, pa[2] - pb[2] - offz)
+                        r2 = wp.dot(dx, dx)
+                        if r2 <= fp.ks2 and r2 >= 1.0e-18:
+                            r = wp.sqrt(r2)
+                            fac = wp.static(fac_fn)(r, kp)
+                            fr = fac * dx
+                            vb4 = velrho[j]
+                            rhob = vb4[3]
+                            pressb = pb[3]
+                            dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
+                            volb = massb / rhob
+                            # continuity, rho_a V_b form (sph-core.md 3.1)
+                            arho += massb * wp.dot(dvel, fr) * (rhoa / rhob)
+                            vdt = wp.max(vdt, wp.dot(dvel, dx) / (r2 + fp.eta2))
+                            # pressure term (+ tensile correction with the cubic kernel)
+                            p1 = (pressa + pressb) / (rhoa * rhob)
+                            if wp.static(tensile):
+                                p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
+                            ace = ace - (massb * p1) * fr
+                            ace = ace + wp.static(visc_fn)(dx, r2, dvel, fac, rhoa, rhob, massb, viscof, vp)
+                            if wp.static(sps):
+                                g6 = g6 + wp.static(strain_fn)(dvel, fr, volb)
+                                tpair = taua
+                                if not wall:
+                                    tpair = taua + tau[j]
+                                ace = ace + wp.static(stress_fn)(tpair, fr, massb)
+                            if wp.static(ddt_on):
+                                if wall:
+                                    if wp.static(ddt_wall_cancel):
+                                        ddt_cancel = 1
+                                    if wp.static(ddt_wall_include):
+                                        ddt_sum += wp.static(ddt_fn)(dx[2], r2, fac, rhoa, rhob, volb, dp)
+                                else:
                                     ddt_sum += wp.static(ddt_fn)(dx[2], r2, fac, rhoa, rhob, volb, dp)
-                            else:
-                                ddt_sum += wp.static(ddt_fn)(dx[2], r2, fac, rhoa, rhob, volb, dp)
-                        if wp.static(sh_on):
-                            if wall:
-                                if wp.static(sh_wall_cancel):
-                                    sh_cancel = 1
-                                if wp.static(sh_wall_include):
+                            if wp.static(sh_on):
+                                if wall:
+                                    if wp.static(sh_wall_cancel):
+                                        sh_cancel = 1
+                                    if wp.static(sh_wall_include):
+                                        gradc = gradc + volb * fr
+                                        divr -= volb * wp.dot(dx, fr)
+                                else:
                                     gradc = gradc + volb * fr
                                     divr -= volb * wp.dot(dx, fr)
-                            else:
-                                gradc = gradc + volb * fr
-                                divr -= volb * wp.dot(dx, fr)
         if wp.static(two_d):
             ace = wp.vec3(ace[0], 0.0, ace[2])
         if wp.static(ddt_on):

@@ -191,7 +191,7 @@ class Simulation:
         capacity = n + sum(int(getattr(z, "extra_capacity", 0)) for z in self.zones)
 
         dmin, dmax = resolve_domain(config, initial.pos)
-        self.cells = CellGrid(dmin, dmax, config.scell, c.dim, config.periodic.axes)
+        self.cells = CellGrid(dmin, dmax, config.scell, c.dim, config.periodic.axes, config.cell_div)
         self.state = st = ParticleState(capacity, config.state_options(), self.device)
         st.n = n
         velrho = np.concatenate([initial.vel.astype(np.float32), initial.rhop[:, None].astype(np.float32)], axis=1)
@@ -242,7 +242,7 @@ class Simulation:
         Tait.fill(self.eos_params, c.b, c.rho0, c.gamma)
 
         self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, config.shifting_option,
-                                       config.boundary_option, c.dim)
+                                       config.boundary_option, c.dim, config.cell_div)
         self.use_shift = int(config.shifting_option.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
         dummy6 = wp.zeros(1, dtype=vec6, device=self.device)

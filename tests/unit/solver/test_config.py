@@ -50,11 +50,19 @@ def test_overrides_win(val2d):
     ("XPeriodicIncZ", "0.1", "non-zero offset"),
     ("Kernel", "3", "Kernel=3 is not valid"),
     ("VerletSteps", "x", "expected an integer"),
-    ("CellMode", "half", "not supported yet"),
+    ("CellMode", "quarter", "expected one of full, 2h, half, h"),
 ])
 def test_errors_name_the_option(key, value, match):
     with pytest.raises(ConfigError, match=match):
         tank_case(params={key: value})
+
+
+def test_cell_mode_half_halves_the_cell():
+    full, _ = tank_case()
+    half, _ = tank_case(params={"CellMode": "half"})
+    assert full.cell_div == 1 and half.cell_div == 2
+    assert half.scell == pytest.approx(full.scell / 2) == pytest.approx(full.constants.h)
+    assert half.mov_limit == pytest.approx(0.9 * full.constants.h)  # MovLimit = 0.9 Scell (sph-core.md 2)
 
 
 def test_defaults_of_unsupported_keys_accepted():

@@ -6,13 +6,16 @@ import numpy as np
 import pytest
 import warp as wp
 
-from solver.neighbours import CellGrid, CellSort, Grid, cell_from_key, cell_range, stencil_offset
+from solver.neighbours import CellGrid, CellSort, Grid, cell_from_key, row_offset, row_ox, row_segment
 from solver.passes import prepare_interaction
 from solver.physics.eos import Tait
 from solver.state import CI_NP, CI_NPB, CI_SIZE, TYPE_FIXED, TYPE_FLUID, ParticleState, make_code
 
 
-def _count_kernel():
+def _count_kernel(cell_div: int):
+    """Neighbour counter with the force pass's row iteration (same functions, same x-offset rule)."""
+    ox_fn = row_ox(cell_div)
+
     @wp.kernel(module="unique", enable_backward=False)
     def count_neighbours(grid: Grid, begin: wp.array(dtype=wp.int32), keys: wp.array(dtype=wp.int32),
                          posl: wp.array(dtype=wp.vec4), ks2: float, n: int, counts: wp.array(dtype=wp.int32)):
@@ -24,22 +27,24 @@ def _count_kernel():
         cnt = int(0)
         for side in range(2):
             space = grid.nct * (1 - side)
-            for c in range(grid.nstencil):
-                o = stencil_offset(grid, c)
-                rng = cell_range(grid, begin, cell, o[0], o[1], o[2], space)
-                off = wp.vec3(float(o[0]) * grid.scell[0], float(o[1]) * grid.scell[1], float(o[2]) * grid.scell[2])
-                for j in range(rng[0], rng[1]):
-                    pb = posl[j]
-                    dx = wp.vec3(pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]) - off
-                    r2 = wp.dot(dx, dx)
-                    if r2 <= ks2 and r2 >= 1.0e-18:
-                        cnt += 1
+            for row in range(grid.nrows):
+                oyz = row_offset(grid, row)
+                for seg in range(grid.nseg):
+                    rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, seg)
+                    for j in range(rr[0], rr[1]):
+                        pb = posl[j]
+                        off = wp.vec3(float(wp.static(ox_fn)(rr, j)) * grid.scell[0],
+                                      float(oyz[0]) * grid.scell[1], float(oyz[1]) * grid.scell[2])
+                        dx = wp.vec3(pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]) - off
+                        r2 = wp.dot(dx, dx)
+                        if r2 <= ks2 and r2 >= 1.0e-18:
+                            cnt += 1
         counts[i] = cnt
 
     return count_neighbours
 
 
-_COUNT = _count_kernel()
+_COUNT = {1: _count_kernel(1), 2: _count_kernel(2)}
 
 
 def _brute_counts(pos: np.ndarray, ks: float, period: np.ndarray, scale: float) -> np.ndarray:
@@ -51,10 +56,12 @@ def _brute_counts(pos: np.ndarray, ks: float, period: np.ndarray, scale: float) 
     return ((r2 <= ks * ks * scale) & (r2 >= 1e-18)).sum(1)
 
 
+@pytest.mark.parametrize("cell_div", [1, 2], ids=["full", "half"])
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("periodic_x", [False, True], ids=["open", "periodic_x"])
-def test_neighbours_match_brute_force(device, dim, periodic_x):
-    """Every particle finds exactly the particles within 2h (pairs within 1e-5 of the radius may go either way)."""
+def test_neighbours_match_brute_force(device, dim, periodic_x, cell_div):
+    """Every particle finds exactly the particles within 2h (pairs within 1e-5 of the radius may go either way),
+    with cells of 2h (CellMode full) and of h (half)."""
     rng = np.random.default_rng(1 + dim + 2 * periodic_x)
     n = 400 if dim == 2 else 700
     ks = 0.05
@@ -69,7 +76,7 @@ def test_neighbours_match_brute_force(device, dim, periodic_x):
         dmin[0], dmax[0] = lo[0], hi[0]
     if dim == 3:
         dmin[1], dmax[1] = lo[1] - 0.01, hi[1] + 0.01
-    cells = CellGrid(dmin, dmax, ks, dim, (periodic_x, False, False))
+    cells = CellGrid(dmin, dmax, ks / cell_div, dim, (periodic_x, False, False), cell_div)
     st = ParticleState(n, {"verlet"}, device)
     st.n = n
     perm = rng.permutation(n)
@@ -85,7 +92,7 @@ def test_neighbours_match_brute_force(device, dim, periodic_x):
     wp.launch(prepare_interaction, dim=n, inputs=[cells.grid, st.sortkey, st.pos, st.velrho, ep, ctl_i, st.posl],
               device=device)
     counts = wp.zeros(n, dtype=wp.int32, device=device)
-    wp.launch(_COUNT, dim=n, inputs=[cells.grid, sorter.begin, st.sortkey, st.posl, ks * ks, n, counts],
+    wp.launch(_COUNT[cell_div], dim=n, inputs=[cells.grid, sorter.begin, st.sortkey, st.posl, ks * ks, n, counts],
               device=device)
     ci = ctl_i.numpy()
     assert ci[CI_NP] == n and ci[CI_NPB] == int((ptype == TYPE_FIXED).sum())
@@ -104,11 +111,14 @@ def test_neighbours_match_brute_force(device, dim, periodic_x):
     assert got.mean() > 3  # the test sees real neighbourhoods
 
 
-def test_periodic_axis_needs_three_cells():
-    """A periodic length below 3 cells of 2h is refused with a clear error."""
+def test_periodic_axis_needs_a_full_stencil():
+    """A periodic length below 3 cells of 2h (5 cells of h in half mode) is refused with a clear error."""
     from formats.errors import ConfigError
 
     with pytest.raises(ConfigError, match="at least 3"):
         CellGrid(np.zeros(3), np.array([0.1, 0.0, 1.0]), 0.05, 2, (True, False, False))
+    with pytest.raises(ConfigError, match="at least 5"):
+        CellGrid(np.zeros(3), np.array([0.2, 0.0, 1.0]), 0.05, 2, (True, False, False), cell_div=2)
+    CellGrid(np.zeros(3), np.array([0.25, 0.0, 1.0]), 0.05, 2, (True, False, False), cell_div=2)
 
 # ruff: noqa: UP018, RUF046  (Warp kernels: typed literals declare dynamic loop variables)

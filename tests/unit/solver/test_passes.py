@@ -48,3 +48,22 @@ def test_wall_particles_only_continuity(device):
     npb = cfg.particles.nfixed
     assert np.all(ar[:npb, :3] == 0.0)
     assert np.abs(ar[npb:, 2]).max() > 1.0  # pressure gradient against gravity
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cell_mode_half_gives_the_same_interaction(device, dim):
+    """Cells of h (CellMode half, 5-cell rows) find the same neighbours as cells of 2h: every interaction output
+    agrees within float32 summation-order rounding (1e-5 of the largest value of each output)."""
+    from solver_cases import tank_case
+
+    out = {}
+    for mode in ("full", "half"):
+        cfg, ini = tank_case(dim=dim, nx=12, nz=8, ny=5, params={"DensityDT": "1", "CellMode": mode})
+        sim = Simulation(cfg, ini, device=device)
+        sim.interact()
+        order = np.argsort(sim.state.download("idp"))
+        out[mode] = sim.state.download("acerho")[order].astype(np.float64)
+    full, half = out["full"], out["half"]
+    assert np.abs(full[:, 2]).max() > 1.0  # a_z: the pressure gradient against gravity
+    for k in range(4):  # acceleration and drho/dt
+        assert np.abs(full[:, k] - half[:, k]).max() <= 1e-5 * max(np.abs(full[:, k]).max(), 1e-3)
