@@ -176,7 +176,7 @@ def gauge_kernel(smoothing: type):
         i = wp.tid()
         xg = points[i]
         ks2 = kernel_size * kernel_size
-        s = float(0.0)
+        s = float(0.0)  # noqa: UP018 - a dynamic Warp variable
         query = wp.hash_grid_query(grid, xg, kernel_size)
         j = int(0)  # noqa: RUF046, UP018 - a dynamic Warp variable, updated by hash_grid_query_next
         while wp.hash_grid_query_next(query, j):

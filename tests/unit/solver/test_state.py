@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 import warp as wp
 
 from solver.state import (
     FIELDS,
-    WORK_VIEWS,
     OPTIONS,
+    WORK_VIEWS,
     ParticleState,
     active_fields,
     bytes_per_particle,
