@@ -1,39 +1,99 @@
 #!/usr/bin/env bash
 # GPU session on the lent device machine (see docs/PERFORMANCE.md): CUDA tests, GenCase's CaseDambreak to TimeMax,
-# SPHERIC Test 2 timings. Expects Warp on PYTHONPATH (../shared/tools/warp-device.sh) and the reference files copied
-# to .devref/ (vectors/, benchmarks/, dualsphysics/). Usage: bash benchmarks/gpu_session.sh STAGE...
-#   tests            the cuda:0 variants of the solver and inout unit tests, and the gpu tests (cpu/cuda agreement)
-#   dambreak         vectors/CaseDambreak (GenCase 5.4 output) to TimeMax on the GPU, dam front per 0.1 s
-#   spheric:DP:N     SPHERIC Test 2 at dp DP, N timed steps (JSON to $OUT)
+# SPHERIC Test 2 timings, a pump-station run. Expects Warp on PYTHONPATH (../shared/tools/warp-device.sh) and the
+# reference files copied to .devref/ (vectors/, benchmarks/, dualsphysics/). Usage: bash benchmarks/gpu_session.sh STAGE...
+#   tests                 the cuda:0 variants of the solver and inout unit tests, and the gpu tests (cpu/cuda agreement)
+#   dambreak              vectors/CaseDambreak (GenCase 5.4 output) to TimeMax on the GPU, dam front per 0.1 s
+#   spheric:DP:N[:MODE]   SPHERIC Test 2 at dp DP, N timed steps (N = full: the whole 4 s); MODE full|half|fast
+#                         (cell mode; fast = full cells + fast-math force pass); the case is generated once per dp
+#   base:DP:N             the same with the solver of an older commit unpacked in scratch_dev/base (A/B, same card)
+#   ncu:DP[:MODE]         Nsight Compute on one force-pass launch of SPHERIC Test 2 at dp DP (speed of light,
+#                         occupancy, launch stats, memory workload), after the spheric stage generated the case
+#   pump:DP:TMAX          examples/pump_station_outlet at dp DP to TMAX s on the GPU, then flowtool/velplanes/analyse
+# Every stage's log and JSON go to $RES (default /tmp/res); `pack` tars $RES into $OUT/results_<N>.tgz.
 set -u
 export PYTHONPATH=$PWD:${PYTHONPATH:-} PYTHONUNBUFFERED=1 WARPSPH_REFERENCE=$PWD/.devref
-OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
+OUT=${OUT:-/tmp/out}; RES=${RES:-/tmp/res}; mkdir -p "$OUT" "$RES"
+ROOT=$PWD
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
 for stage in "$@"; do
   echo "=== $stage ($(date +%T))"
+  tag=${stage//:/_}
   case "$stage" in
     tests)
-      timeout ${TESTS_TIMEOUT:-150} python3 -m pytest tests/unit/solver tests/unit/inout tests/gpu -q -m "gpu or not slow" \
-        -k "cuda or gpu" -p no:cacheprovider 2>&1 | tail -25 ;;
+      timeout ${TESTS_TIMEOUT:-240} python3 -m pytest tests/unit/solver tests/unit/inout tests/gpu -q -m "gpu or not slow" \
+        -k "cuda or gpu" -p no:cacheprovider > "$RES/log_tests.txt" 2>&1
+      tail -8 "$RES/log_tests.txt" ;;
     dambreak)
       rm -rf /tmp/cdb && mkdir -p /tmp/cdb && cp .devref/vectors/CaseDambreak/CaseDambreak.{xml,bi4} /tmp/cdb/
-      timeout ${DAMBREAK_TIMEOUT:-150} python3 -m solver.cli -gpu /tmp/cdb/CaseDambreak /tmp/cdb/out 2>&1 | tail -22
-      cp /tmp/cdb/out/Run.out "$OUT/CaseDambreak_Run.out" 2>/dev/null
-      python3 - <<'PY'
+      timeout ${DAMBREAK_TIMEOUT:-200} python3 -m solver.cli -gpu /tmp/cdb/CaseDambreak /tmp/cdb/out > "$RES/log_dambreak.txt" 2>&1
+      tail -6 "$RES/log_dambreak.txt"
+      cp /tmp/cdb/out/Run.out "$RES/CaseDambreak_Run.out" 2>/dev/null; cp /tmp/cdb/out/Run.csv "$RES/CaseDambreak_Run.csv" 2>/dev/null
+      python3 - <<'PY' | tee "$RES/CaseDambreak_front.txt"
 import glob
-import numpy as np
 from formats import partdata
 files = sorted(glob.glob("/tmp/cdb/out/data/Part_*.bi4"))
 for f in files[::10]:
     info, part = partdata.read_part(f)
     fluid = part.idp >= info.case_nfixed + info.case_nmoving + info.case_nfloat
-    print(f"t={part.time:.3f} s  front x={part.pos[fluid, 0].max():.4f} m  fluid={int(fluid.sum())}")
+    print(f"{f[-13:]}  front x={part.pos[fluid, 0].max():.4f} m  fluid={int(fluid.sum())}")
 PY
       ;;
-    spheric:*)
-      IFS=: read -r _ dp n <<< "$stage"
-      timeout ${SPHERIC_TIMEOUT:-100} python3 benchmarks/spheric_test2.py --dp "$dp" --steps "$n" --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml \
-        --json "$OUT/spheric_dp${dp}.json" 2>&1 | tail -15 ;;
+    spheric:*|base:*)
+      IFS=: read -r kind dp n mode <<< "$stage"
+      work=/tmp/sph_$dp
+      steps="--steps $n"; [ "$n" = full ] && steps="--full"
+      extra=""
+      case "${mode:-}" in half) extra="--cellmode half" ;; full) extra="--cellmode full" ;; fast) extra="--cellmode full --fast-math" ;; esac
+      if [ ! -f "$work/out/SphericTest2.bi4" ]; then
+        python3 benchmarks/spheric_test2.py --dp "$dp" --steps 1 --warmup 1 --workdir "$work" \
+          --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml --json /dev/null > "$RES/log_gencase_$dp.txt" 2>&1 \
+          || { echo "gencase at dp $dp failed"; tail -5 "$RES/log_gencase_$dp.txt"; continue; }
+      fi
+      if [ "$kind" = base ]; then
+        (cd scratch_dev/base && PYTHONPATH=$PWD:${PYTHONPATH#$ROOT:} timeout ${SPHERIC_TIMEOUT:-150} python3 benchmarks/spheric_test2.py \
+          --dp "$dp" $steps --case "$work/out/SphericTest2" --json "$RES/$tag.json" > "$RES/log_$tag.txt" 2>&1)
+      else
+        timeout ${SPHERIC_TIMEOUT:-150} python3 benchmarks/spheric_test2.py --dp "$dp" $steps $extra --case "$work/out/SphericTest2" \
+          --json "$RES/$tag.json" > "$RES/log_$tag.txt" 2>&1
+      fi
+      python3 - "$RES/$tag.json" <<'PY' || tail -4 "$RES/log_$tag.txt"
+import json, sys
+r = json.load(open(sys.argv[1]))
+top = list(r["time_split_ms_per_step"].items())[:4]
+print(f"  n={r['particles']} steps={r['steps_measured']} ms/step={r['ms_per_step']:.3f} steps4s={r['steps_for_4s']} "
+      f"peak={r['peak_gpu_mem_bytes']} B/p={r['bytes_per_particle'] and round(r['bytes_per_particle'], 1)}")
+print("  split " + ", ".join(f"{k[:28]}={v:.3f}" for k, v in top))
+PY
+      ;;
+    ncu:*)
+      IFS=: read -r _ dp mode <<< "$stage"
+      extra=""; [ "${mode:-}" = half ] && extra="--cellmode half"
+      NCU=$(command -v ncu || ls /usr/local/cuda*/bin/ncu /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
+      [ -z "$NCU" ] && { echo "ncu not found"; continue; }
+      timeout ${NCU_TIMEOUT:-120} "$NCU" --target-processes all --kernel-name regex:compute_forces --launch-skip 10 --launch-count 1 \
+        --section SpeedOfLight --section Occupancy --section LaunchStats --section MemoryWorkloadAnalysis \
+        --section ComputeWorkloadAnalysis --section WarpStateStats \
+        python3 benchmarks/spheric_test2.py --dp "$dp" --steps 2 --warmup 12 $extra --case /tmp/sph_$dp/out/SphericTest2 \
+        --json /dev/null > "$RES/log_$tag.txt" 2>&1
+      grep -E "Registers Per|Achieved Occupancy|Theoretical Occupancy|Duration|Memory Throughput|Compute \(SM\) Throughput|L1/TEX Hit|L2 Hit|Block Limit Registers|Issue Slots Busy|Warp Cycles Per Issued|Stall" "$RES/log_$tag.txt" | head -24 ;;
+    pump:*)
+      IFS=: read -r _ dp tmax <<< "$stage"
+      d=/tmp/pump_$dp; rm -rf "$d"; cp -r examples/pump_station_outlet "$d"; rm -rf "$d/geometry"
+      (cd "$d" && DP=$dp TMAX=$tmax TOUT=${PUMP_TOUT:-0.1} TAVG=${PUMP_TAVG:-$(python3 -c "print(min(10, $tmax/2))")} DEVICE=${PUMP_DEVICE:--gpu} \
+        DIROUT=$d/out OPTION=1 GENCASE="python3 -m gencase.cli" SOLVER="python3 -m solver.cli" PARTVTK=true PARTVTKOUT=true \
+        FLOWTOOL="python3 -m postproc.tools.flowtool" VELPLANES="python3 -m postproc.tools.velplanes" \
+        timeout ${PUMP_TIMEOUT:-400} bash run.sh > "$RES/log_$tag.txt" 2>&1)
+      tail -5 "$RES/log_$tag.txt"
+      mkdir -p "$RES/$tag"
+      cp "$d"/out/Run.out "$d"/out/Run.csv "$d"/out/InOut_Flow.csv "$RES/$tag/" 2>/dev/null
+      cp -r "$d"/out/analysis "$d"/out/planes "$RES/$tag/" 2>/dev/null
+      cp "$d"/out/flow/_ResultFlow.csv "$RES/$tag/" 2>/dev/null
+      grep -E "Steps|Time per step|Simulation time|Particles" "$d/out/Run.out" 2>/dev/null | tail -4
+      cat "$RES/$tag/analysis/summary.json" 2>/dev/null | head -40 ;;
+    pack)
+      k=$(ls "$OUT"/results_*.tgz 2>/dev/null | wc -l)
+      tar czf "$OUT/results_$k.tgz" -C "$RES" . && ls -l "$OUT" ;;
     *) echo "unknown stage $stage" ;;
   esac
 done

@@ -54,8 +54,24 @@ def generate(dp: float, work: Path, template: Path) -> Path:
     return out
 
 
-def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps: int = 200) -> dict:
-    """Run the case and time it; ``steps`` None runs the whole TimeMax."""
+def _fast_math_force_pass() -> None:
+    """Experiment: compile the force pass with CUDA fast math (approximate division/sqrt), to measure what it buys."""
+    import solver.run as run
+
+    plain = run.force_pass
+
+    def fast(*args, **kwargs):
+        k = plain(*args, **kwargs)
+        k.module.options["fast_math"] = True
+        return k
+
+    run.force_pass = fast
+
+
+def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps: int = 200,
+            overrides: dict[str, str] | None = None) -> dict:
+    """Run the case and time it; ``steps`` None runs the whole TimeMax; ``overrides`` are solver options
+    (e.g. ``{"CellMode": "half"}``) as the command line would give them."""
     import numpy as np
     import warp as wp
 
@@ -65,7 +81,7 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
 
     wp.init()
     xml, info, part = load_case(case)
-    cfg = load_config(xml, {})
+    cfg = load_config(xml, dict(overrides or {}))
     sim = Simulation(cfg, restart.initial_state(cfg, info, part, None), device)
     n = int(info.case_np)
     for _ in range(warmup):  # compile and load every kernel, first cell sort
@@ -107,6 +123,7 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
     dt_mean = t_sim / max(done, 1)
     return {
         "device": str(wp.get_device(device).name) if device.startswith("cuda") else "cpu",
+        "overrides": dict(overrides or {}), "cell_div": int(getattr(cfg, "cell_div", 1)),
         "particles": n, "fluid": int(info.case_nfluid), "bound": int(info.nbound),
         "steps_measured": done, "simulated_time_s": t_sim, "wall_s": wall, "ms_per_step": ms,
         "whole_run": steps is None, "parts_copied": nparts[0], "timeout_s": cfg.time_out,
@@ -129,12 +146,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--device", default="cuda:0")
     ap.add_argument("--template", default=None, help="path of the _Def template")
     ap.add_argument("--case", default=None, help="an existing generated case (path without extension): skip gencase")
+    ap.add_argument("--cellmode", default=None, choices=("full", "half"), help="solver -cellmode (default: the case's)")
+    ap.add_argument("--fast-math", action="store_true", help="experiment: force pass compiled with CUDA fast math")
+    ap.add_argument("--workdir", default=None, help="generate the case here and keep it (reuse with --case)")
     ap.add_argument("--json", default=None, help="write the result here (default: stdout)")
     a = ap.parse_args(argv)
+    overrides = {"CellMode": a.cellmode} if a.cellmode else {}
+    if a.fast_math:
+        _fast_math_force_pass()
     with tempfile.TemporaryDirectory(prefix="spheric2_") as tmp:
-        case = Path(a.case) if a.case else generate(a.dp, Path(tmp), _find_template(a.template))
-        res = measure(case, a.device, None if a.full else a.steps, a.warmup)
+        work = Path(a.workdir) if a.workdir else Path(tmp)
+        work.mkdir(parents=True, exist_ok=True)
+        case = Path(a.case) if a.case else generate(a.dp, work, _find_template(a.template))
+        res = measure(case, a.device, None if a.full else a.steps, a.warmup, overrides=overrides)
     res["dp"] = a.dp
+    res["fast_math"] = bool(a.fast_math)
     pub = PUBLISHED.get(a.dp)
     if pub:
         res["dualsphysics_5_4_h100"] = {"particles": pub[0], "ms_per_step": pub[1], "note": "whole 4 s average"}
