@@ -4,10 +4,10 @@
 # reference files copied to .devref/ (vectors/, benchmarks/, dualsphysics/). Usage: bash benchmarks/gpu_session.sh STAGE...
 #   tests                 the cuda:0 variants of the solver and inout unit tests, and the gpu tests (cpu/cuda agreement)
 #   dambreak              vectors/CaseDambreak (GenCase 5.4 output) to TimeMax on the GPU, dam front per 0.1 s
-#   spheric:DP:N[:MODE]   SPHERIC Test 2 at dp DP, N timed steps (N = full: the whole 4 s); MODE full|half|fast
-#                         (cell mode; fast = full cells + fast-math force pass); the case is generated once per dp
+#   spheric:DP:N[:MODE[:TUNE]]  SPHERIC Test 2 at dp DP, N timed steps (N = full: the whole 4 s); MODE full|half (cell
+#                         mode), TUNE a ForceTuning (loop=rows,fast_math=1,min_blocks=4); the case is generated once per dp
 #   base:DP:N             the same with the solver of an older commit unpacked in scratch_dev/base (A/B, same card)
-#   ncu:DP[:MODE]         Nsight Compute on one force-pass launch of SPHERIC Test 2 at dp DP (speed of light,
+#   ncu:DP[:MODE[:TUNE]]       Nsight Compute on one force-pass launch of SPHERIC Test 2 at dp DP (speed of light,
 #                         occupancy, launch stats, memory workload), after the spheric stage generated the case
 #   pump:DP:TMAX          examples/pump_station_outlet at dp DP to TMAX s on the GPU, then flowtool/velplanes/analyse
 # Every stage's log and JSON go to $RES (default /tmp/res); `pack` tars $RES into $OUT/results_<N>.tgz.
@@ -21,7 +21,7 @@ for stage in "$@"; do
   tag=${stage//:/_}
   case "$stage" in
     tests)
-      timeout ${TESTS_TIMEOUT:-240} python3 -m pytest tests/unit/solver tests/unit/inout tests/gpu -q -m "gpu or not slow" \
+      WARPSPH_CPU_REFERENCE=$PWD/.devref/cpu_agree timeout ${TESTS_TIMEOUT:-240} python3 -m pytest tests/unit/solver tests/unit/inout tests/gpu -q -m "gpu or not slow" \
         -k "cuda or gpu" -p no:cacheprovider > "$RES/log_tests.txt" 2>&1
       tail -8 "$RES/log_tests.txt" ;;
     dambreak)
@@ -40,11 +40,12 @@ for f in files[::10]:
 PY
       ;;
     spheric:*|base:*)
-      IFS=: read -r kind dp n mode <<< "$stage"
+      IFS=: read -r kind dp n mode tune <<< "$stage"
       work=/tmp/sph_$dp
       steps="--steps $n"; [ "$n" = full ] && steps="--full"
       extra=""
-      case "${mode:-}" in half) extra="--cellmode half" ;; full) extra="--cellmode full" ;; fast) extra="--cellmode full --fast-math" ;; esac
+      case "${mode:-}" in half) extra="--cellmode half" ;; full) extra="--cellmode full" ;; esac
+      [ -n "${tune:-}" ] && extra="$extra --tune $tune"
       if [ ! -f "$work/out/SphericTest2.bi4" ]; then
         python3 benchmarks/spheric_test2.py --dp "$dp" --steps 1 --warmup 1 --workdir "$work" \
           --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml --json /dev/null > "$RES/log_gencase_$dp.txt" 2>&1 \
@@ -60,15 +61,14 @@ PY
       python3 - "$RES/$tag.json" <<'PY' || tail -4 "$RES/log_$tag.txt"
 import json, sys
 r = json.load(open(sys.argv[1]))
-top = list(r["time_split_ms_per_step"].items())[:4]
 print(f"  n={r['particles']} steps={r['steps_measured']} ms/step={r['ms_per_step']:.3f} steps4s={r['steps_for_4s']} "
       f"peak={r['peak_gpu_mem_bytes']} B/p={r['bytes_per_particle'] and round(r['bytes_per_particle'], 1)}")
-print("  split " + ", ".join(f"{k[:28]}={v:.3f}" for k, v in top))
+print("  pieces " + ", ".join(f"{k}={v:.3f}" for k, v in r.get("pieces_ms", {}).items()))
 PY
       ;;
     ncu:*)
-      IFS=: read -r _ dp mode <<< "$stage"
-      extra=""; [ "${mode:-}" = half ] && extra="--cellmode half"
+      IFS=: read -r _ dp mode tune <<< "$stage"
+      extra=""; [ "${mode:-}" = half ] && extra="--cellmode half"; [ -n "${tune:-}" ] && extra="$extra --tune $tune"
       NCU=$(command -v ncu || ls /usr/local/cuda*/bin/ncu /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
       [ -z "$NCU" ] && { echo "ncu not found"; continue; }
       timeout ${NCU_TIMEOUT:-120} "$NCU" --target-processes all --kernel-name regex:compute_forces --launch-skip 10 --launch-count 1 \

@@ -54,24 +54,35 @@ def generate(dp: float, work: Path, template: Path) -> Path:
     return out
 
 
-def _fast_math_force_pass() -> None:
-    """Experiment: compile the force pass with CUDA fast math (approximate division/sqrt), to measure what it buys."""
-    import solver.run as run
+def _time_parts(sim, device: str, reps: int) -> dict[str, float]:
+    """ms per call of the step's pieces, each timed alone over ``reps`` synchronised repetitions: the interaction,
+    the cell sort (with the pre-interaction pass) and the dt reduction. Repeating them changes no state that matters
+    (the interaction and dt are recomputed from the same state; the sort of a sorted state is the identity)."""
+    import warp as wp
 
-    plain = run.force_pass
+    from solver.state import CF_DT, CI_FROZEN
 
-    def fast(*args, **kwargs):
-        k = plain(*args, **kwargs)
-        k.module.options["fast_math"] = True
-        return k
-
-    run.force_pass = fast
+    ci, cf = sim._read_ctl()  # a run that reached its end leaves the launches frozen (no-ops)
+    ci[CI_FROZEN] = 0
+    sim._write_ctl(ci, cf)
+    parts = {"interaction": sim.interact, "sort_and_cells": sim.sort,
+             "dt_reduction": lambda: sim.timestep.compute(sim.state, CF_DT)}
+    out = {}
+    for name, fn in parts.items():
+        fn()
+        wp.synchronize_device(device)
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            fn()
+        wp.synchronize_device(device)
+        out[name] = 1000.0 * (time.perf_counter() - t0) / reps
+    return out
 
 
 def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps: int = 200,
-            overrides: dict[str, str] | None = None) -> dict:
+            overrides: dict[str, str] | None = None, tuning=None) -> dict:
     """Run the case and time it; ``steps`` None runs the whole TimeMax; ``overrides`` are solver options
-    (e.g. ``{"CellMode": "half"}``) as the command line would give them."""
+    (e.g. ``{"CellMode": "half"}``) as the command line would give them; ``tuning`` a ForceTuning."""
     import numpy as np
     import warp as wp
 
@@ -82,7 +93,7 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
     wp.init()
     xml, info, part = load_case(case)
     cfg = load_config(xml, dict(overrides or {}))
-    sim = Simulation(cfg, restart.initial_state(cfg, info, part, None), device)
+    sim = Simulation(cfg, restart.initial_state(cfg, info, part, None), device, tuning=tuning)
     n = int(info.case_np)
     for _ in range(warmup):  # compile and load every kernel, first cell sort
         sim.step()
@@ -108,7 +119,8 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
     # time split: a separate short window with CUDA activity timing on (it adds per-launch overhead, so the
     # ms/step above is measured without it)
     timing = None
-    if device.startswith("cuda") and not getattr(sim, "stop_reason", None):
+    resumable = getattr(sim, "stop_reason", None) in (None, "TimeMax")
+    if device.startswith("cuda") and resumable:
         wp.timing_begin(cuda_filter=wp.TIMING_KERNEL | wp.TIMING_MEMCPY | wp.TIMING_MEMSET)
         for _ in range(split_steps):
             sim.step()
@@ -120,6 +132,9 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
         split[key] = split.get(key, 0.0) + float(getattr(r, "elapsed", 0.0))
     total_ms = sum(split.values()) or 1.0
     ms = 1000.0 * wall / max(done, 1)
+    pieces = _time_parts(sim, device, 20) if resumable else {}
+    if pieces:
+        pieces["rest_of_step"] = ms - sum(pieces.values())
     dt_mean = t_sim / max(done, 1)
     return {
         "device": str(wp.get_device(device).name) if device.startswith("cuda") else "cpu",
@@ -131,6 +146,8 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
         "steps_for_4s_is_estimate": steps is not None,
         "peak_gpu_mem_bytes": peak, "gpu_mem_before_timing_bytes": mem0,
         "bytes_per_particle": (peak / n) if peak else None,
+        "tuning": str(getattr(sim, "tuning", "")),
+        "pieces_ms": pieces,
         "time_split_steps": split_steps if timing else 0,
         "time_split_ms_per_step": {k: v / split_steps for k, v in sorted(split.items(), key=lambda kv: -kv[1])},
         "time_split_fraction": {k: v / total_ms for k, v in sorted(split.items(), key=lambda kv: -kv[1])},
@@ -147,20 +164,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--template", default=None, help="path of the _Def template")
     ap.add_argument("--case", default=None, help="an existing generated case (path without extension): skip gencase")
     ap.add_argument("--cellmode", default=None, choices=("full", "half"), help="solver -cellmode (default: the case's)")
-    ap.add_argument("--fast-math", action="store_true", help="experiment: force pass compiled with CUDA fast math")
+    ap.add_argument("--tune", default="", help="force-pass tuning, e.g. loop=rows,fast_math=1,min_blocks=4")
     ap.add_argument("--workdir", default=None, help="generate the case here and keep it (reuse with --case)")
     ap.add_argument("--json", default=None, help="write the result here (default: stdout)")
     a = ap.parse_args(argv)
     overrides = {"CellMode": a.cellmode} if a.cellmode else {}
-    if a.fast_math:
-        _fast_math_force_pass()
+    from solver.passes import ForceTuning
+
+    tuning = ForceTuning.parse(a.tune)
     with tempfile.TemporaryDirectory(prefix="spheric2_") as tmp:
         work = Path(a.workdir) if a.workdir else Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
         case = Path(a.case) if a.case else generate(a.dp, work, _find_template(a.template))
-        res = measure(case, a.device, None if a.full else a.steps, a.warmup, overrides=overrides)
+        res = measure(case, a.device, None if a.full else a.steps, a.warmup, overrides=overrides, tuning=tuning)
     res["dp"] = a.dp
-    res["fast_math"] = bool(a.fast_math)
+    res["tune"] = a.tune
     pub = PUBLISHED.get(a.dp)
     if pub:
         res["dualsphysics_5_4_h100"] = {"particles": pub[0], "ms_per_step": pub[1], "note": "whole 4 s average"}

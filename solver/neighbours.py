@@ -12,11 +12,12 @@ of size ``L/nc >= 2h``, so a neighbour in the wrapped cell ``c+o`` is at ``posl_
 the pair offset needs no period vector.
 
 Cells are 2h (CellMode full, ``sdiv`` = 1) or h (half, ``sdiv`` = 2) wide; the stencil reaches ``sdiv`` cells on each
-side. A pass loops over the stencil's rows ((2 sdiv + 1) in 2-D, (2 sdiv + 1)^2 in 3-D; :func:`row_offset`) and visits
-each row's cells as ONE contiguous particle range (x is the fastest key index, sph-core.md 8.3; :func:`row_segment`):
-fewer loops, and the threads of a warp diverge over a row's total instead of cell by cell. The cell-local positions
-need each neighbour's x cell offset, which the range's cell boundaries give (:func:`row_ox_full` / :func:`row_ox_half`:
-two or four integer compares, no extra load). A periodic x axis wraps the row, so there each cell is its own segment.
+side. Two iterations exist (:class:`solver.passes.ForceTuning` picks one): cell by cell (:func:`stencil_offset`,
+:func:`cell_range`: the cell offset is constant over each loop), or row by row ((2 sdiv + 1) rows in 2-D,
+(2 sdiv + 1)^2 in 3-D, :func:`row_offset`), each row's cells taken as ONE contiguous particle range (x is the fastest
+key index, sph-core.md 8.3; :func:`row_segment`), the neighbour's x cell offset then coming from the row's cell
+boundaries (:func:`row_ox_full` / :func:`row_ox_half`: two or four integer compares). A periodic x axis wraps the row,
+so there each cell is its own segment.
 """
 
 # no `from __future__ import annotations`: Warp resolves kernel annotations at definition time
@@ -51,6 +52,7 @@ class Grid:
     pz: int
     dim: int
     sdiv: int
+    nstencil: int
     nrows: int
     nseg: int
 
@@ -100,6 +102,37 @@ def _wrap(c: int, n: int, periodic: int) -> int:
             return c - n
         return -1
     return c
+
+
+@wp.func
+def cell_range(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, ox: int, oy: int, oz: int,
+               space: int) -> wp.vec2i:
+    """Particle index range [start, end) of the stencil cell ``cell + (ox, oy, oz)`` in key space ``space``.
+
+    ``space`` is 0 for boundary particles and ``nct`` for fluid particles; an offset outside a non-periodic axis
+    gives an empty range. The neighbour b of this cell is at ``posl_b + (ox, oy, oz) * scell`` in a's cell frame.
+    """
+    cx = _wrap(cell[0] + ox, grid.ncx, grid.px)
+    cy = _wrap(cell[1] + oy, grid.ncy, grid.py)
+    cz = _wrap(cell[2] + oz, grid.ncz, grid.pz)
+    if cx < 0 or cy < 0 or cz < 0:
+        return wp.vec2i(0, 0)
+    k = space + cx + grid.ncx * (cy + grid.ncy * cz)
+    return wp.vec2i(begin[k], begin[k + 1])
+
+
+@wp.func
+def stencil_offset(grid: Grid, c: int) -> wp.vec3i:
+    """Offset (ox, oy, oz) of stencil cell c in [0, nstencil): x fastest (each row's cells are consecutive keys).
+
+    Passes loop ``for c in range(grid.nstencil)`` with a runtime bound on purpose: Warp unrolls constant-range loops
+    whose body holds ``wp.static`` calls, which would copy the pair body 9 (2-D) or 27 (3-D) times.
+    """
+    w = 2 * grid.sdiv + 1
+    ox = c % w - grid.sdiv
+    if grid.dim == 2:
+        return wp.vec3i(ox, 0, c / w - grid.sdiv)
+    return wp.vec3i(ox, (c / w) % w - grid.sdiv, c / (w * w) - grid.sdiv)
 
 
 @wp.func
@@ -316,6 +349,7 @@ class CellGrid:
         g.px, g.py, g.pz = (int(p) for p in self.periodic)
         g.dim = dim
         g.sdiv = self.cell_div
+        g.nstencil = reach * reach if dim == 2 else reach * reach * reach
         g.nrows = reach if dim == 2 else reach * reach
         g.nseg = reach if self.periodic[0] else 1
         self.grid = g

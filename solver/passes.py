@@ -10,9 +10,11 @@ hand-over) have no variants and share this module.
 """
 
 # no `from __future__ import annotations`: Warp resolves the kernel annotations (closure types) at definition time
+from dataclasses import dataclass
+
 import warp as wp
 
-from .neighbours import Grid, cell_corner, cell_from_key, row_offset, row_ox, row_segment
+from .neighbours import Grid, cell_corner, cell_from_key, cell_range, row_offset, row_ox, row_segment, stencil_offset
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
 from .physics.shifting import ShiftParams, shift_displacement
@@ -34,25 +36,73 @@ class ForceParams:
     dimf: float
 
 
+@dataclass(frozen=True)
+class ForceTuning:
+    """How the force pass is compiled and iterates (no physics; benchmarks/spheric_test2.py compares the choices).
+
+    Attributes:
+        loop: ``"cells"``: one loop per stencil cell, whose offset is constant over the loop; ``"rows"``: one loop
+            per stencil row (consecutive keys), the neighbour's x cell offset from the row's cell boundaries.
+        fast_math: CUDA fast math (approximate division, sqrt, exp/log) in the force pass; no effect on the CPU.
+        min_blocks: CUDA ``__launch_bounds__(256, min_blocks)``: caps the registers so that ``min_blocks`` blocks of
+            256 threads fit on one SM (0: the compiler's choice).
+    """
+
+    loop: str = "cells"
+    fast_math: bool = False
+    min_blocks: int = 0
+
+    def __post_init__(self) -> None:
+        if self.loop not in ("cells", "rows"):
+            raise ValueError(f"force tuning loop {self.loop!r}: expected 'cells' or 'rows'")
+
+    @classmethod
+    def parse(cls, text: str) -> "ForceTuning":
+        """From ``"loop=rows,fast_math=1,min_blocks=4"`` (benchmark command lines)."""
+        kw: dict[str, object] = {}
+        for item in filter(None, (t.strip() for t in text.split(","))):
+            key, _, val = item.partition("=")
+            if key == "loop":
+                kw[key] = val
+            elif key == "fast_math":
+                kw[key] = val.lower() in ("1", "true", "yes", "on")
+            elif key == "min_blocks":
+                kw[key] = int(val)
+            else:
+                raise ValueError(f"force tuning {key!r}: expected loop, fast_math or min_blocks")
+        return cls(**kw)
+
+
+#: the tuning a run uses unless told otherwise
+DEFAULT_TUNING = ForceTuning()
+
 _FORCE_PASSES: dict[tuple, object] = {}
 
 
-def force_key(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1) -> tuple:
-    """Cache key of a force variant: the option names, the dimension and the cell mode (structure only, no numbers)."""
-    return ("force", smooth.name, visc.name, ddt.name, shift.name, boundary.name, int(dim), int(cell_div))
+def force_key(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
+              tuning: ForceTuning = DEFAULT_TUNING) -> tuple:
+    """Cache key of a force variant: option names, dimension, cell mode and tuning (structure only, no numbers)."""
+    return ("force", smooth.name, visc.name, ddt.name, shift.name, boundary.name, int(dim), int(cell_div), tuning)
 
 
-def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1):
-    """Return the interaction kernel for option classes (smoothing, viscosity, DDT, shifting, boundary), dim and
-    cell mode (``cell_div`` 1 = full, 2 = half: how many compares give a row neighbour's x cell offset).
+def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
+               tuning: ForceTuning = DEFAULT_TUNING):
+    """Return the interaction kernel for option classes (smoothing, viscosity, DDT, shifting, boundary), dim, cell
+    mode (``cell_div`` 1 = full, 2 = half) and :class:`ForceTuning`.
 
     Kernel arguments: ``grid, begin, keys, ctl_i, posl, velrho, tau, fp, kp, vp, dp, acerho, viscdt, tau_new,
     shift``. Gather form (sph-core.md 8.3): each particle sums its own neighbours, no atomics. Boundary particles
     (the first npb) get only the continuity rate over fluid neighbours; fluid particles get a (no gravity, a_y = 0
     in 2-D), drho/dt with DDT, the viscous dt term, SPS tau (written to ``tau_new``) and the shifting sums.
     """
-    key = force_key(smooth, visc, ddt, shift, boundary, dim, cell_div)
+    key = force_key(smooth, visc, ddt, shift, boundary, dim, cell_div, tuning)
     ox_fn = row_ox(cell_div)
+    rows = tuning.loop == "rows"
+    kernel_options = {"module": "unique", "enable_backward": False}
+    if tuning.fast_math:
+        kernel_options["module_options"] = {"fast_math": True}
+    if tuning.min_blocks > 0:
+        kernel_options["launch_bounds"] = (256, int(tuning.min_blocks))
     if key in _FORCE_PASSES:
         return _FORCE_PASSES[key]
 
@@ -75,7 +125,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1):
     stress_fn = getattr(visc, "stress_pair", None)
     tau_fn = getattr(visc, "tau", None)
 
-    @wp.kernel(module="unique", enable_backward=False)
+    @wp.kernel(**kernel_options)
     def compute_forces(grid: Grid, begin: wp.array(dtype=wp.int32), keys: wp.array(dtype=wp.int32),
                        ctl_i: wp.array(dtype=wp.int32), posl: wp.array(dtype=wp.vec4),
                        velrho: wp.array(dtype=wp.vec4), tau: wp.array(dtype=vec6), fp: ForceParams,
@@ -94,28 +144,44 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1):
         rhoa = va4[3]
         pressa = pa[3]
         cell = cell_from_key(grid, keys[i])
+        nunits = grid.nstencil
+        if wp.static(rows):
+            nunits = grid.nrows * grid.nseg
         arho = float(0.0)
         vdt = float(0.0)
         if i < npb:
             # wall particle: continuity over fluid neighbours only, m_b = m_f (sph-core.md 3.1)
-            for row in range(grid.nrows):
-                oyz = row_offset(grid, row)
-                offy = float(oyz[0]) * grid.scell[1]
-                offz = float(oyz[1]) * grid.scell[2]
-                for seg in range(grid.nseg):
-                    rr = row_segment(grid, begin, cell, oyz[0], oyz[1], grid.nct, seg)
-                    for j in range(rr[0], rr[1]):
-                        pb = posl[j]
+            for u in range(nunits):
+                if wp.static(rows):
+                    oyz = row_offset(grid, u / grid.nseg)
+                    rr = row_segment(grid, begin, cell, oyz[0], oyz[1], grid.nct, u % grid.nseg)
+                    jlo = rr[0]
+                    jhi = rr[1]
+                    offx0 = float(0.0)
+                    offy = float(oyz[0]) * grid.scell[1]
+                    offz = float(oyz[1]) * grid.scell[2]
+                else:
+                    o = stencil_offset(grid, u)
+                    rng = cell_range(grid, begin, cell, o[0], o[1], o[2], grid.nct)
+                    jlo = rng[0]
+                    jhi = rng[1]
+                    offx0 = float(o[0]) * grid.scell[0]
+                    offy = float(o[1]) * grid.scell[1]
+                    offz = float(o[2]) * grid.scell[2]
+                for j in range(jlo, jhi):
+                    pb = posl[j]
+                    offx = offx0
+                    if wp.static(rows):
                         offx = float(wp.static(ox_fn)(rr, j)) * grid.scell[0]
-                        dx = wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - offy, pa[2] - pb[2] - offz)
-                        r2 = wp.dot(dx, dx)
-                        if r2 <= fp.ks2 and r2 >= 1.0e-18:
-                            fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
-                            vb4 = velrho[j]
-                            dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
-                            dot = wp.dot(dvel, dx)
-                            arho += fp.massf * dot * fac * (rhoa / vb4[3])
-                            vdt = wp.max(vdt, dot / (r2 + fp.eta2))
+                    dx = wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - offy, pa[2] - pb[2] - offz)
+                    r2 = wp.dot(dx, dx)
+                    if r2 <= fp.ks2 and r2 >= 1.0e-18:
+                        fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
+                        vb4 = velrho[j]
+                        dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
+                        dot = wp.dot(dvel, dx)
+                        arho += fp.massf * dot * fac * (rhoa / vb4[3])
+                        vdt = wp.max(vdt, dot / (r2 + fp.eta2))
             acerho[i] = wp.vec4(0.0, 0.0, 0.0, arho)
             viscdt[i] = vdt
             if wp.static(sps):
@@ -143,59 +209,72 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1):
                 space = 0
                 massb = fp.massb
                 viscof = vp.visco_bound
-            for row in range(grid.nrows):
-                oyz = row_offset(grid, row)
-                offy = float(oyz[0]) * grid.scell[1]
-                offz = float(oyz[1]) * grid.scell[2]
-                for seg in range(grid.nseg):
-                    rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, seg)
-                    for j in range(rr[0], rr[1]):
-                        pb = posl[j]
+            for u in range(nunits):
+                if wp.static(rows):
+                    oyz = row_offset(grid, u / grid.nseg)
+                    rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, u % grid.nseg)
+                    jlo = rr[0]
+                    jhi = rr[1]
+                    offx0 = float(0.0)
+                    offy = float(oyz[0]) * grid.scell[1]
+                    offz = float(oyz[1]) * grid.scell[2]
+                else:
+                    o = stencil_offset(grid, u)
+                    rng = cell_range(grid, begin, cell, o[0], o[1], o[2], space)
+                    jlo = rng[0]
+                    jhi = rng[1]
+                    offx0 = float(o[0]) * grid.scell[0]
+                    offy = float(o[1]) * grid.scell[1]
+                    offz = float(o[2]) * grid.scell[2]
+                for j in range(jlo, jhi):
+                    pb = posl[j]
+                    offx = offx0
+                    if wp.static(rows):
                         offx = float(wp.static(ox_fn)(rr, j)) * grid.scell[0]
-                        dx = wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - offy, pa[2] - pb[2] - offz)
-                        r2 = wp.dot(dx, dx)
-                        if r2 <= fp.ks2 and r2 >= 1.0e-18:
-                            r = wp.sqrt(r2)
-                            fac = wp.static(fac_fn)(r, kp)
-                            fr = fac * dx
-                            vb4 = velrho[j]
-                            rhob = vb4[3]
-                            pressb = pb[3]
-                            dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
-                            volb = massb / rhob
-                            # continuity, rho_a V_b form (sph-core.md 3.1)
-                            arho += massb * wp.dot(dvel, fr) * (rhoa / rhob)
-                            vdt = wp.max(vdt, wp.dot(dvel, dx) / (r2 + fp.eta2))
-                            # pressure term (+ tensile correction with the cubic kernel)
-                            p1 = (pressa + pressb) / (rhoa * rhob)
-                            if wp.static(tensile):
-                                p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
-                            ace = ace - (massb * p1) * fr
-                            ace = ace + wp.static(visc_fn)(dx, r2, dvel, fac, rhoa, rhob, massb, viscof, vp)
-                            if wp.static(sps):
-                                g6 = g6 + wp.static(strain_fn)(dvel, fr, volb)
-                                tpair = taua
-                                if not wall:
-                                    tpair = taua + tau[j]
-                                ace = ace + wp.static(stress_fn)(tpair, fr, massb)
-                            if wp.static(ddt_on):
-                                if wall:
-                                    if wp.static(ddt_wall_cancel):
-                                        ddt_cancel = 1
-                                    if wp.static(ddt_wall_include):
-                                        ddt_sum += wp.static(ddt_fn)(dx[2], r2, fac, rhoa, rhob, volb, dp)
-                                else:
+                    dx = wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - offy, pa[2] - pb[2] - offz)
+                    r2 = wp.dot(dx, dx)
+                    if r2 <= fp.ks2 and r2 >= 1.0e-18:
+                        r = wp.sqrt(r2)
+                        fac = wp.static(fac_fn)(r, kp)
+                        fr = fac * dx
+                        vb4 = velrho[j]
+                        rhob = vb4[3]
+                        pressb = pb[3]
+                        dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
+                        volb = massb / rhob
+                        # continuity, rho_a V_b form (sph-core.md 3.1)
+                        arho += massb * wp.dot(dvel, fr) * (rhoa / rhob)
+                        vdt = wp.max(vdt, wp.dot(dvel, dx) / (r2 + fp.eta2))
+                        # pressure term (+ tensile correction with the cubic kernel)
+                        p1 = (pressa + pressb) / (rhoa * rhob)
+                        if wp.static(tensile):
+                            p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
+                        ace = ace - (massb * p1) * fr
+                        ace = ace + wp.static(visc_fn)(dx, r2, dvel, fac, rhoa, rhob, massb, viscof, vp)
+                        if wp.static(sps):
+                            g6 = g6 + wp.static(strain_fn)(dvel, fr, volb)
+                            tpair = taua
+                            if not wall:
+                                tpair = taua + tau[j]
+                            ace = ace + wp.static(stress_fn)(tpair, fr, massb)
+                        if wp.static(ddt_on):
+                            if wall:
+                                if wp.static(ddt_wall_cancel):
+                                    ddt_cancel = 1
+                                if wp.static(ddt_wall_include):
                                     ddt_sum += wp.static(ddt_fn)(dx[2], r2, fac, rhoa, rhob, volb, dp)
-                            if wp.static(sh_on):
-                                if wall:
-                                    if wp.static(sh_wall_cancel):
-                                        sh_cancel = 1
-                                    if wp.static(sh_wall_include):
-                                        gradc = gradc + volb * fr
-                                        divr -= volb * wp.dot(dx, fr)
-                                else:
+                            else:
+                                ddt_sum += wp.static(ddt_fn)(dx[2], r2, fac, rhoa, rhob, volb, dp)
+                        if wp.static(sh_on):
+                            if wall:
+                                if wp.static(sh_wall_cancel):
+                                    sh_cancel = 1
+                                if wp.static(sh_wall_include):
                                     gradc = gradc + volb * fr
                                     divr -= volb * wp.dot(dx, fr)
+                            else:
+                                gradc = gradc + volb * fr
+                                divr -= volb * wp.dot(dx, fr)
         if wp.static(two_d):
             ace = wp.vec3(ace[0], 0.0, ace[2])
         if wp.static(ddt_on):

@@ -26,7 +26,15 @@ from .diagnostics import Excluded
 from .integrators import INTEGRATORS
 from .launch import Launcher, replay
 from .neighbours import CellGrid, CellSort
-from .passes import ForceParams, force_pass, hand_over_tau, prepare_interaction, shifting_displacement
+from .passes import (
+    DEFAULT_TUNING,
+    ForceParams,
+    ForceTuning,
+    force_pass,
+    hand_over_tau,
+    prepare_interaction,
+    shifting_displacement,
+)
 from .periodic import resolve_domain
 from .physics.ddt import DdtParams
 from .physics.eos import Tait
@@ -170,8 +178,9 @@ class Simulation:
     """
 
     def __init__(self, config: SolverConfig, initial: InitialState, device: str = "cpu",
-                 zones: Sequence[Any] = ()) -> None:
+                 zones: Sequence[Any] = (), tuning: ForceTuning | None = None) -> None:
         self.config = config
+        self.tuning = tuning if tuning is not None else DEFAULT_TUNING
         self.device = wp.get_device(device)
         self.zones = tuple(zones)
         self.stop_reason: str | None = None
@@ -242,7 +251,7 @@ class Simulation:
         Tait.fill(self.eos_params, c.b, c.rho0, c.gamma)
 
         self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, config.shifting_option,
-                                       config.boundary_option, c.dim, config.cell_div)
+                                       config.boundary_option, c.dim, config.cell_div, self.tuning)
         self.use_shift = int(config.shifting_option.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
         dummy6 = wp.zeros(1, dtype=vec6, device=self.device)

@@ -50,6 +50,34 @@ def test_wall_particles_only_continuity(device):
     assert np.abs(ar[npb:, 2]).max() > 1.0  # pressure gradient against gravity
 
 
+@pytest.mark.parametrize("mode", ["full", "half"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_row_and_cell_loops_are_bit_identical(device, dim, mode):
+    """The two iterations of ForceTuning visit the same neighbours in the same order with the same arithmetic."""
+    from solver_cases import tank_case
+
+    from solver.passes import ForceTuning
+
+    out = []
+    for loop in ("cells", "rows"):
+        cfg, ini = tank_case(dim=dim, nx=12, nz=8, ny=5, params={"DensityDT": "1", "CellMode": mode})
+        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(loop=loop))
+        sim.interact()
+        out.append(sim.state.download("acerho"))
+    assert np.abs(out[0]).max() > 0 and np.array_equal(out[0], out[1])
+
+
+def test_force_tuning_parse():
+    from solver.passes import ForceTuning
+
+    assert ForceTuning.parse("loop=rows,fast_math=1,min_blocks=4") == ForceTuning("rows", True, 4)
+    assert ForceTuning.parse("") == ForceTuning()
+    with pytest.raises(ValueError, match="expected loop"):
+        ForceTuning.parse("unroll=2")
+    with pytest.raises(ValueError, match="'cells' or 'rows'"):
+        ForceTuning.parse("loop=tiles")
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_cell_mode_half_gives_the_same_interaction(device, dim):
     """Cells of h (CellMode half, 5-cell rows) find the same neighbours as cells of 2h: every interaction output
