@@ -10,6 +10,7 @@ hand-over) have no variants and share this module.
 """
 
 # no `from __future__ import annotations`: Warp resolves the kernel annotations (closure types) at definition time
+import os
 from dataclasses import dataclass
 
 import warp as wp
@@ -73,8 +74,9 @@ class ForceTuning:
         return cls(**kw)
 
 
-#: the tuning a run uses unless told otherwise
-DEFAULT_TUNING = ForceTuning()
+#: the tuning a run uses unless told otherwise; WARPSPH_FORCE_TUNING (same syntax as ForceTuning.parse) overrides it
+#: for benchmark sweeps through the normal command line (docs/PERFORMANCE.md)
+DEFAULT_TUNING = ForceTuning.parse(os.environ.get("WARPSPH_FORCE_TUNING", ""))
 
 _FORCE_PASSES: dict[tuple, object] = {}
 
