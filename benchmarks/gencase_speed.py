@@ -92,7 +92,7 @@ def main() -> int:
         out = folder / "out" / "Box"
         t0 = time.perf_counter()
         r = subprocess.run([sys.executable, __file__, "--child", str(d), str(out), a.save], capture_output=True,
-                           text=True)
+                           text=True, check=False)
         wall = time.perf_counter() - t0
         if r.returncode != 0:
             print(r.stderr, file=sys.stderr)

@@ -47,19 +47,28 @@ class ForceTuning:
         fast_math: CUDA fast math (approximate division, sqrt, exp/log) in the force pass; no effect on the CPU.
         min_blocks: CUDA ``__launch_bounds__(256, min_blocks)``: caps the registers so that ``min_blocks`` blocks of
             256 threads fit on one SM (0: the compiler's choice).
+        search_div: cells per 2h of the neighbour-search grid: 2 (cells of h), 1 (cells of 2h) or 0 (as CellMode).
+            The neighbour set is the same; only the candidates visited change. CellMode keeps its own meaning
+            (MovLimit = 0.9 Scell). A periodic axis too short for cells of h falls back to cells of 2h.
+
+    The defaults are the fastest combination measured (docs/PERFORMANCE.md, SPHERIC Test 2 on an H100).
     """
 
-    loop: str = "cells"
-    fast_math: bool = False
-    min_blocks: int = 0
+    loop: str = "rows"
+    fast_math: bool = True
+    min_blocks: int = 4
+    search_div: int = 2
 
     def __post_init__(self) -> None:
         if self.loop not in ("cells", "rows"):
             raise ValueError(f"force tuning loop {self.loop!r}: expected 'cells' or 'rows'")
+        if self.search_div not in (0, 1, 2):
+            raise ValueError(f"force tuning search_div {self.search_div}: expected 0, 1 or 2")
 
     @classmethod
     def parse(cls, text: str) -> "ForceTuning":
-        """From ``"loop=rows,fast_math=1,min_blocks=4"`` (benchmark command lines)."""
+        """From ``"loop=rows,fast_math=1,min_blocks=4,search_div=2"`` (benchmark command lines); unnamed fields keep
+        their defaults."""
         kw: dict[str, object] = {}
         for item in filter(None, (t.strip() for t in text.split(","))):
             key, _, val = item.partition("=")
@@ -67,10 +76,10 @@ class ForceTuning:
                 kw[key] = val
             elif key == "fast_math":
                 kw[key] = val.lower() in ("1", "true", "yes", "on")
-            elif key == "min_blocks":
+            elif key in ("min_blocks", "search_div"):
                 kw[key] = int(val)
             else:
-                raise ValueError(f"force tuning {key!r}: expected loop, fast_math or min_blocks")
+                raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks or search_div")
         return cls(**kw)
 
 

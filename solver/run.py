@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import warp as wp
 
-from formats.errors import CaseError, SimulationError
+from formats.errors import CaseError, ConfigError, SimulationError
 
 from . import diagnostics
 from .config import SolverConfig
@@ -162,6 +162,20 @@ def particle_types(idp: np.ndarray, config: SolverConfig) -> np.ndarray:
     return t
 
 
+def _search_grid(dmin: np.ndarray, dmax: np.ndarray, config: SolverConfig, tuning: ForceTuning) -> CellGrid:
+    """The neighbour-search grid: cells of 2h / search_div (CellMode's divisor when 0); a periodic axis too short
+    for cells of h falls back to cells of 2h (the neighbour set is the same either way)."""
+    div = tuning.search_div or config.cell_div
+    size = 2.0 * config.constants.h / div
+    try:
+        return CellGrid(dmin, dmax, size, config.constants.dim, config.periodic.axes, div)
+    except ConfigError:
+        if div == 1:
+            raise
+        log.info("periodic axis too short for search cells of h; using cells of 2h")
+        return CellGrid(dmin, dmax, 2.0 * config.constants.h, config.constants.dim, config.periodic.axes, 1)
+
+
 class Simulation:
     """One run of the engine on a Warp device.
 
@@ -200,7 +214,7 @@ class Simulation:
         capacity = n + sum(int(getattr(z, "extra_capacity", 0)) for z in self.zones)
 
         dmin, dmax = resolve_domain(config, initial.pos)
-        self.cells = CellGrid(dmin, dmax, config.scell, c.dim, config.periodic.axes, config.cell_div)
+        self.cells = _search_grid(dmin, dmax, config, self.tuning)
         self.state = st = ParticleState(capacity, config.state_options(), self.device)
         st.n = n
         velrho = np.concatenate([initial.vel.astype(np.float32), initial.rhop[:, None].astype(np.float32)], axis=1)
@@ -251,7 +265,7 @@ class Simulation:
         Tait.fill(self.eos_params, c.b, c.rho0, c.gamma)
 
         self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, config.shifting_option,
-                                       config.boundary_option, c.dim, config.cell_div, self.tuning)
+                                       config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
         self.use_shift = int(config.shifting_option.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
         dummy6 = wp.zeros(1, dtype=vec6, device=self.device)

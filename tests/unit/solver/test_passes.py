@@ -53,7 +53,8 @@ def test_wall_particles_only_continuity(device):
 @pytest.mark.parametrize("mode", ["full", "half"])
 @pytest.mark.parametrize("dim", [2, 3])
 def test_row_and_cell_loops_are_bit_identical(device, dim, mode):
-    """The two iterations of ForceTuning visit the same neighbours in the same order with the same arithmetic."""
+    """The two iterations of ForceTuning visit the same neighbours in the same order with the same arithmetic: bit
+    for bit on the CPU; on CUDA the compiler contracts the two loop shapes into different FMAs (1e-6 relative)."""
     from solver_cases import tank_case
 
     from solver.passes import ForceTuning
@@ -61,16 +62,22 @@ def test_row_and_cell_loops_are_bit_identical(device, dim, mode):
     out = []
     for loop in ("cells", "rows"):
         cfg, ini = tank_case(dim=dim, nx=12, nz=8, ny=5, params={"DensityDT": "1", "CellMode": mode})
-        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(loop=loop))
+        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(loop=loop, search_div=0))
+        assert sim.cells.cell_div == (2 if mode == "half" else 1)
         sim.interact()
-        out.append(sim.state.download("acerho"))
-    assert np.abs(out[0]).max() > 0 and np.array_equal(out[0], out[1])
+        out.append(sim.state.download("acerho").astype(np.float64))
+    assert np.abs(out[0]).max() > 0
+    if device == "cpu":
+        assert np.array_equal(out[0], out[1])
+    else:
+        for k in range(4):
+            assert np.abs(out[0][:, k] - out[1][:, k]).max() <= 1e-6 * max(np.abs(out[0][:, k]).max(), 1e-3)
 
 
 def test_force_tuning_parse():
     from solver.passes import ForceTuning
 
-    assert ForceTuning.parse("loop=rows,fast_math=1,min_blocks=4") == ForceTuning("rows", True, 4)
+    assert ForceTuning.parse("loop=cells,fast_math=0,min_blocks=0,search_div=1") == ForceTuning("cells", False, 0, 1)
     assert ForceTuning.parse("") == ForceTuning()
     with pytest.raises(ValueError, match="expected loop"):
         ForceTuning.parse("unroll=2")
@@ -83,11 +90,12 @@ def test_cell_mode_half_gives_the_same_interaction(device, dim):
     """Cells of h (CellMode half, 5-cell rows) find the same neighbours as cells of 2h: every interaction output
     agrees within float32 summation-order rounding (1e-5 of the largest value of each output)."""
     from solver_cases import tank_case
+    from solver.passes import ForceTuning
 
     out = {}
     for mode in ("full", "half"):
         cfg, ini = tank_case(dim=dim, nx=12, nz=8, ny=5, params={"DensityDT": "1", "CellMode": mode})
-        sim = Simulation(cfg, ini, device=device)
+        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(search_div=0))  # the grid as CellMode says
         sim.interact()
         order = np.argsort(sim.state.download("idp"))
         out[mode] = sim.state.download("acerho")[order].astype(np.float64)
