@@ -91,11 +91,16 @@ def count_crossings(id0: np.ndarray, y0: np.ndarray, id1: np.ndarray, y1: np.nda
 
     Returns:
         :class:`Crossings`. A particle crossing twice between the PARTs is not seen (choose TimeOut so that
-        |v| * TimeOut stays well below the distance to the plane's neighbours).
+        |v| * TimeOut stays well below the distance to the plane's neighbours). A particle that appears (created by
+        the inlet zone after the first PART) downstream of the plane crossed it forwards: particles are created only
+        in the inlet buffer, upstream of every plane of this analysis, and at 1.1 m/s in the pipe a new particle can
+        be released and travel past the inlet plane and the control plane within one PART interval.
     """
     _, i0, i1 = np.intersect1d(id0, id1, assume_unique=True, return_indices=True)
     a, b = y0[i0], y1[i1]
-    fwd = int(np.count_nonzero((a < yc) & (b >= yc)))
+    new = np.ones(len(id1), bool)
+    new[i1] = False
+    fwd = int(np.count_nonzero((a < yc) & (b >= yc))) + int(np.count_nonzero(y1[new] >= yc))
     bwd = int(np.count_nonzero((a >= yc) & (b < yc)))
     gone = np.ones(len(id0), bool)
     gone[i0] = False

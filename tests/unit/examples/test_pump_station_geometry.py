@@ -277,6 +277,9 @@ def test_count_crossings_signed():
     c = an.count_crossings(ids0, y0, ids1, y1, 1.0, np.column_stack([np.zeros(5), y0, np.zeros(5)]))
     assert (c.forward, c.backward, c.net) == (1, 1, 0)
     assert c.vanished_ids.tolist() == [4, 5] and c.vanished_pos[:, 1].tolist() == [0.9, 2.0]
+    # a particle created after the first PART and already past the plane crossed it forwards
+    c = an.count_crossings(ids0, y0, np.append(ids1, 7), np.append(y1, 1.1), 1.0)
+    assert (c.forward, c.backward, c.net) == (2, 1, 1)
 
 
 def test_label_components():
