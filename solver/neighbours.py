@@ -16,7 +16,8 @@ side. Two iterations exist (:class:`solver.passes.ForceTuning` picks one): cell 
 :func:`cell_range`: the cell offset is constant over each loop), or row by row ((2 sdiv + 1) rows in 2-D,
 (2 sdiv + 1)^2 in 3-D, :func:`row_offset`), each row's cells taken as ONE contiguous particle range (x is the fastest
 key index, sph-core.md 8.3; :func:`row_segment`), the neighbour's x cell offset then coming from the row's cell
-boundaries (:func:`row_ox_full` / :func:`row_ox_half`: two or four integer compares). A periodic x axis wraps the row,
+boundaries (:func:`unit_ox_full` / :func:`unit_ox_half`: two or four integer compares). :func:`stencil_unit`
+gives either kind of unit to the passes. A periodic x axis wraps the row,
 so there each cell is its own segment.
 """
 
@@ -60,6 +61,9 @@ class Grid:
 #: one stencil row's particle range: start, end, x offset of its first cell, the 4 following cells' first indices
 #: (``end`` where the row has no such cell), unused
 RowRange = wp.types.vector(length=8, dtype=wp.int32)
+
+#: one unit of a pass's neighbour loop (a stencil cell or a row segment): the RowRange fields, then (oy, oz)
+StencilUnit = wp.types.vector(length=10, dtype=wp.int32)
 
 
 @wp.func
@@ -186,21 +190,36 @@ def row_segment(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, oy:
 
 
 @wp.func
-def row_ox_full(rr: RowRange, j: int) -> int:
-    """x cell offset of row particle j, CellMode full (a row spans at most 3 cells)."""
-    return rr[2] + wp.where(j >= rr[3], 1, 0) + wp.where(j >= rr[4], 1, 0)
+def stencil_unit(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, u: int, space: int,
+                 rows: int) -> StencilUnit:
+    """Unit u of the neighbour loop around ``cell`` in key space ``space``: stencil cell u (``rows`` 0; u < nstencil)
+    or segment u of the row-by-row iteration (``rows`` 1; u < nrows * nseg). A cell unit has no splits (its x offset
+    is ``unit[2]`` for every particle); a row unit's x offset comes from :func:`row_ox_full` / :func:`row_ox_half`."""
+    if rows != 0:
+        oyz = row_offset(grid, u / grid.nseg)
+        rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, u % grid.nseg)
+        return StencilUnit(rr[0], rr[1], rr[2], rr[3], rr[4], rr[5], rr[6], oyz[0], oyz[1], 0)
+    o = stencil_offset(grid, u)
+    rng = cell_range(grid, begin, cell, o[0], o[1], o[2], space)
+    return StencilUnit(rng[0], rng[1], o[0], rng[1], rng[1], rng[1], rng[1], o[1], o[2], 0)
 
 
 @wp.func
-def row_ox_half(rr: RowRange, j: int) -> int:
-    """x cell offset of row particle j, CellMode half (a row spans at most 5 cells)."""
-    return (rr[2] + wp.where(j >= rr[3], 1, 0) + wp.where(j >= rr[4], 1, 0) + wp.where(j >= rr[5], 1, 0)
-            + wp.where(j >= rr[6], 1, 0))
+def unit_ox_full(su: StencilUnit, j: int) -> int:
+    """x cell offset of unit particle j, CellMode full (a row spans at most 3 cells)."""
+    return su[2] + wp.where(j >= su[3], 1, 0) + wp.where(j >= su[4], 1, 0)
 
 
-def row_ox(cell_div: int):
-    """The x-offset function of a cell mode (``wp.static`` it into a pass)."""
-    return row_ox_half if cell_div == 2 else row_ox_full
+@wp.func
+def unit_ox_half(su: StencilUnit, j: int) -> int:
+    """x cell offset of unit particle j, cells of h (a row spans at most 5 cells)."""
+    return (su[2] + wp.where(j >= su[3], 1, 0) + wp.where(j >= su[4], 1, 0) + wp.where(j >= su[5], 1, 0)
+            + wp.where(j >= su[6], 1, 0))
+
+
+def unit_ox(cell_div: int):
+    """The x-offset function of a row unit for a cell division (``wp.static`` it into a pass)."""
+    return unit_ox_half if cell_div == 2 else unit_ox_full
 
 
 @wp.kernel

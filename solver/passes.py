@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import warp as wp
 
-from .neighbours import Grid, cell_corner, cell_from_key, cell_range, row_offset, row_ox, row_segment, stencil_offset
+from .neighbours import Grid, cell_corner, cell_from_key, stencil_unit, unit_ox
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
 from .physics.shifting import ShiftParams, shift_displacement
@@ -107,8 +107,9 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     in 2-D), drho/dt with DDT, the viscous dt term, SPS tau (written to ``tau_new``) and the shifting sums.
     """
     key = force_key(smooth, visc, ddt, shift, boundary, dim, cell_div, tuning)
-    ox_fn = row_ox(cell_div)
+    ox_fn = unit_ox(cell_div)
     rows = tuning.loop == "rows"
+    rows_i = int(rows)
     kernel_options = {"module": "unique", "enable_backward": False}
     if tuning.fast_math:
         kernel_options["module_options"] = {"fast_math": True}
@@ -163,27 +164,15 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         if i < npb:
             # wall particle: continuity over fluid neighbours only, m_b = m_f (sph-core.md 3.1)
             for u in range(nunits):
-                if wp.static(rows):
-                    oyz = row_offset(grid, u / grid.nseg)
-                    rr = row_segment(grid, begin, cell, oyz[0], oyz[1], grid.nct, u % grid.nseg)
-                    jlo = rr[0]
-                    jhi = rr[1]
-                    offx0 = float(0.0)
-                    offy = float(oyz[0]) * grid.scell[1]
-                    offz = float(oyz[1]) * grid.scell[2]
-                else:
-                    o = stencil_offset(grid, u)
-                    rng = cell_range(grid, begin, cell, o[0], o[1], o[2], grid.nct)
-                    jlo = rng[0]
-                    jhi = rng[1]
-                    offx0 = float(o[0]) * grid.scell[0]
-                    offy = float(o[1]) * grid.scell[1]
-                    offz = float(o[2]) * grid.scell[2]
-                for j in range(jlo, jhi):
+                su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i))
+                offx0 = float(su[2]) * grid.scell[0]
+                offy = float(su[7]) * grid.scell[1]
+                offz = float(su[8]) * grid.scell[2]
+                for j in range(su[0], su[1]):
                     pb = posl[j]
                     offx = offx0
                     if wp.static(rows):
-                        offx = float(wp.static(ox_fn)(rr, j)) * grid.scell[0]
+                        offx = float(wp.static(ox_fn)(su, j)) * grid.scell[0]
                     dx = wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - offy, pa[2] - pb[2] - offz)
                     r2 = wp.dot(dx, dx)
                     if r2 <= fp.ks2 and r2 >= 1.0e-18:
@@ -221,27 +210,15 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 massb = fp.massb
                 viscof = vp.visco_bound
             for u in range(nunits):
-                if wp.static(rows):
-                    oyz = row_offset(grid, u / grid.nseg)
-                    rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, u % grid.nseg)
-                    jlo = rr[0]
-                    jhi = rr[1]
-                    offx0 = float(0.0)
-                    offy = float(oyz[0]) * grid.scell[1]
-                    offz = float(oyz[1]) * grid.scell[2]
-                else:
-                    o = stencil_offset(grid, u)
-                    rng = cell_range(grid, begin, cell, o[0], o[1], o[2], space)
-                    jlo = rng[0]
-                    jhi = rng[1]
-                    offx0 = float(o[0]) * grid.scell[0]
-                    offy = float(o[1]) * grid.scell[1]
-                    offz = float(o[2]) * grid.scell[2]
-                for j in range(jlo, jhi):
+                su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i))
+                offx0 = float(su[2]) * grid.scell[0]
+                offy = float(su[7]) * grid.scell[1]
+                offz = float(su[8]) * grid.scell[2]
+                for j in range(su[0], su[1]):
                     pb = posl[j]
                     offx = offx0
                     if wp.static(rows):
-                        offx = float(wp.static(ox_fn)(rr, j)) * grid.scell[0]
+                        offx = float(wp.static(ox_fn)(su, j)) * grid.scell[0]
                     dx = wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - offy, pa[2] - pb[2] - offz)
                     r2 = wp.dot(dx, dx)
                     if r2 <= fp.ks2 and r2 >= 1.0e-18:

@@ -6,15 +6,16 @@ import numpy as np
 import pytest
 import warp as wp
 
-from solver.neighbours import CellGrid, CellSort, Grid, cell_from_key, row_offset, row_ox, row_segment
+from solver.neighbours import CellGrid, CellSort, Grid, cell_from_key, stencil_unit, unit_ox
 from solver.passes import prepare_interaction
 from solver.physics.eos import Tait
 from solver.state import CI_NP, CI_NPB, CI_SIZE, TYPE_FIXED, TYPE_FLUID, ParticleState, make_code
 
 
-def _count_kernel(cell_div: int):
-    """Neighbour counter with the force pass's row iteration (same functions, same x-offset rule)."""
-    ox_fn = row_ox(cell_div)
+def _count_kernel(cell_div: int, rows: bool):
+    """Neighbour counter with the force pass's iteration (the same functions, the same x-offset rule)."""
+    ox_fn = unit_ox(cell_div)
+    rows_i = int(rows)
 
     @wp.kernel(module="unique", enable_backward=False)
     def count_neighbours(grid: Grid, begin: wp.array(dtype=wp.int32), keys: wp.array(dtype=wp.int32),
@@ -24,27 +25,31 @@ def _count_kernel(cell_div: int):
             return
         pa = posl[i]
         cell = cell_from_key(grid, keys[i])
+        nunits = grid.nstencil
+        if wp.static(rows):
+            nunits = grid.nrows * grid.nseg
         cnt = int(0)
         for side in range(2):
             space = grid.nct * (1 - side)
-            for row in range(grid.nrows):
-                oyz = row_offset(grid, row)
-                for seg in range(grid.nseg):
-                    rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, seg)
-                    for j in range(rr[0], rr[1]):
-                        pb = posl[j]
-                        off = wp.vec3(float(wp.static(ox_fn)(rr, j)) * grid.scell[0],
-                                      float(oyz[0]) * grid.scell[1], float(oyz[1]) * grid.scell[2])
-                        dx = wp.vec3(pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]) - off
-                        r2 = wp.dot(dx, dx)
-                        if r2 <= ks2 and r2 >= 1.0e-18:
-                            cnt += 1
+            for u in range(nunits):
+                su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i))
+                for j in range(su[0], su[1]):
+                    pb = posl[j]
+                    ox = su[2]
+                    if wp.static(rows):
+                        ox = wp.static(ox_fn)(su, j)
+                    off = wp.vec3(float(ox) * grid.scell[0], float(su[7]) * grid.scell[1],
+                                  float(su[8]) * grid.scell[2])
+                    dx = wp.vec3(pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]) - off
+                    r2 = wp.dot(dx, dx)
+                    if r2 <= ks2 and r2 >= 1.0e-18:
+                        cnt += 1
         counts[i] = cnt
 
     return count_neighbours
 
 
-_COUNT = {1: _count_kernel(1), 2: _count_kernel(2)}
+_COUNT = {(d, r): _count_kernel(d, r) for d in (1, 2) for r in (False, True)}
 
 
 def _brute_counts(pos: np.ndarray, ks: float, period: np.ndarray, scale: float) -> np.ndarray:
@@ -56,12 +61,13 @@ def _brute_counts(pos: np.ndarray, ks: float, period: np.ndarray, scale: float) 
     return ((r2 <= ks * ks * scale) & (r2 >= 1e-18)).sum(1)
 
 
+@pytest.mark.parametrize("rows", [False, True], ids=["cells", "rows"])
 @pytest.mark.parametrize("cell_div", [1, 2], ids=["full", "half"])
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("periodic_x", [False, True], ids=["open", "periodic_x"])
-def test_neighbours_match_brute_force(device, dim, periodic_x, cell_div):
+def test_neighbours_match_brute_force(device, dim, periodic_x, cell_div, rows):
     """Every particle finds exactly the particles within 2h (pairs within 1e-5 of the radius may go either way),
-    with cells of 2h (CellMode full) and of h (half)."""
+    with cells of 2h and of h, cell by cell and row by row."""
     rng = np.random.default_rng(1 + dim + 2 * periodic_x)
     n = 400 if dim == 2 else 700
     ks = 0.05
@@ -92,7 +98,7 @@ def test_neighbours_match_brute_force(device, dim, periodic_x, cell_div):
     wp.launch(prepare_interaction, dim=n, inputs=[cells.grid, st.sortkey, st.pos, st.velrho, ep, ctl_i, st.posl],
               device=device)
     counts = wp.zeros(n, dtype=wp.int32, device=device)
-    wp.launch(_COUNT[cell_div], dim=n, inputs=[cells.grid, sorter.begin, st.sortkey, st.posl, ks * ks, n, counts],
+    wp.launch(_COUNT[(cell_div, rows)], dim=n, inputs=[cells.grid, sorter.begin, st.sortkey, st.posl, ks * ks, n, counts],
               device=device)
     ci = ctl_i.numpy()
     assert ci[CI_NP] == n and ci[CI_NPB] == int((ptype == TYPE_FIXED).sum())
