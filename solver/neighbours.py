@@ -149,13 +149,39 @@ def row_offset(grid: Grid, r: int) -> wp.vec2i:
 
 
 @wp.func
+def _slab_gap(p: float, o: int, size: float) -> float:
+    """Distance from local coordinate p (in a's cell, [0, size)) to the slab of cells at offset o on that axis."""
+    return wp.max(0.0, wp.max(float(o) * size - p, p - float(o + 1) * size))
+
+
+@wp.func
+def row_window(grid: Grid, pl: wp.vec3, ks2: float, oy: int, oz: int) -> wp.vec2i:
+    """x cell offsets (first, last) of row (oy, oz) that can hold a neighbour of the particle at cell-local position
+    ``pl`` within sqrt(ks2), clamped to the stencil; first > last when the whole row is out of reach.
+
+    Conservative: the reach is enlarged by 1e-4 relative (float rounding of the local positions), so no pair within
+    2h is ever skipped; the pair test itself decides.
+    """
+    dy = _slab_gap(pl[1], oy, grid.scell[1])
+    dz = _slab_gap(pl[2], oz, grid.scell[2])
+    rem = ks2 * 1.0002 - dy * dy - dz * dz
+    if rem < 0.0:
+        return wp.vec2i(1, 0)
+    rx = wp.sqrt(rem)
+    oxa = wp.max(int(wp.floor((pl[0] - rx) / grid.scell[0])), -grid.sdiv)
+    oxb = wp.min(int(wp.floor((pl[0] + rx) / grid.scell[0])), grid.sdiv)
+    return wp.vec2i(oxa, oxb)
+
+
+@wp.func
 def row_segment(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, oy: int, oz: int, space: int,
-                seg: int) -> RowRange:
+                seg: int, window: wp.vec2i) -> RowRange:
     """Particle range of segment ``seg`` (< nseg) of the stencil row ``(oy, oz)`` around ``cell`` in key space ``space``.
 
     ``space`` is 0 for boundary particles and ``nct`` for fluid particles. Without a periodic x axis the row is one
-    segment: cells ``cx - sdiv .. cx + sdiv`` clipped to the grid, consecutive keys; with one, each wrapped cell is
-    a segment. A row outside a non-periodic y/z axis is empty.
+    segment: cells ``cx + window[0] .. cx + window[1]`` (the whole stencil width, or :func:`row_window`'s reach)
+    clipped to the grid, consecutive keys; with one, each wrapped cell is a segment. A row outside a non-periodic y/z
+    axis, or with an empty window, is empty.
     """
     cy = _wrap(cell[1] + oy, grid.ncy, grid.py)
     cz = _wrap(cell[2] + oz, grid.ncz, grid.pz)
@@ -166,12 +192,16 @@ def row_segment(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, oy:
     xhi = int(0)
     oxlo = int(0)
     if grid.px != 0:
-        xlo = _wrap(cell[0] - grid.sdiv + seg, grid.ncx, 1)
-        xhi = xlo
         oxlo = seg - grid.sdiv
+        if oxlo < window[0] or oxlo > window[1]:
+            return RowRange()
+        xlo = _wrap(cell[0] + oxlo, grid.ncx, 1)
+        xhi = xlo
     else:
-        xlo = wp.max(cell[0] - grid.sdiv, 0)
-        xhi = wp.min(cell[0] + grid.sdiv, grid.ncx - 1)
+        xlo = wp.max(cell[0] + window[0], 0)
+        xhi = wp.min(cell[0] + window[1], grid.ncx - 1)
+        if xlo > xhi:
+            return RowRange()
         oxlo = xlo - cell[0]
     end = begin[row + xhi + 1]
     s1 = end
@@ -191,15 +221,27 @@ def row_segment(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, oy:
 
 @wp.func
 def stencil_unit(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, u: int, space: int,
-                 rows: int) -> StencilUnit:
+                 rows: int, cull: int, pl: wp.vec3, ks2: float) -> StencilUnit:
     """Unit u of the neighbour loop around ``cell`` in key space ``space``: stencil cell u (``rows`` 0; u < nstencil)
     or segment u of the row-by-row iteration (``rows`` 1; u < nrows * nseg). A cell unit has no splits (its x offset
-    is ``unit[2]`` for every particle); a row unit's x offset comes from :func:`row_ox_full` / :func:`row_ox_half`."""
+    is ``unit[2]`` for every particle); a row unit's x offset comes from :func:`unit_ox_full` / :func:`unit_ox_half`.
+
+    ``cull`` 1 skips what cannot hold a neighbour of the particle at cell-local ``pl`` within sqrt(ks2): cells (and
+    the ends of rows) farther than the reach, from the cell bounds, before any begin[] load (:func:`row_window`).
+    """
     if rows != 0:
         oyz = row_offset(grid, u / grid.nseg)
-        rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, u % grid.nseg)
+        window = wp.vec2i(-grid.sdiv, grid.sdiv)
+        if cull != 0:
+            window = row_window(grid, pl, ks2, oyz[0], oyz[1])
+        rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, u % grid.nseg, window)
         return StencilUnit(rr[0], rr[1], rr[2], rr[3], rr[4], rr[5], rr[6], oyz[0], oyz[1], 0)
     o = stencil_offset(grid, u)
+    if cull != 0:
+        d = wp.vec3(_slab_gap(pl[0], o[0], grid.scell[0]), _slab_gap(pl[1], o[1], grid.scell[1]),
+                    _slab_gap(pl[2], o[2], grid.scell[2]))
+        if wp.dot(d, d) > ks2 * 1.0002:
+            return StencilUnit(0, 0, o[0], 0, 0, 0, 0, o[1], o[2], 0)
     rng = cell_range(grid, begin, cell, o[0], o[1], o[2], space)
     return StencilUnit(rng[0], rng[1], o[0], rng[1], rng[1], rng[1], rng[1], o[1], o[2], 0)
 

@@ -47,6 +47,8 @@ class ForceTuning:
         fast_math: CUDA fast math (approximate division, sqrt, exp/log) in the force pass; no effect on the CPU.
         min_blocks: CUDA ``__launch_bounds__(256, min_blocks)``: caps the registers so that ``min_blocks`` blocks of
             256 threads fit on one SM (0: the compiler's choice).
+        cull: skip the stencil cells (cell loop) or row ends (row loop) that the cell bounds put out of reach of the
+            particle, before loading their begin[] entries (same neighbours; fewer candidates).
         search_div: cells per 2h of the neighbour-search grid: 2 (cells of h), 1 (cells of 2h) or 0 (as CellMode).
             The neighbour set is the same; only the candidates visited change. CellMode keeps its own meaning
             (MovLimit = 0.9 Scell). A periodic axis too short for cells of h falls back to cells of 2h.
@@ -58,6 +60,7 @@ class ForceTuning:
     fast_math: bool = True
     min_blocks: int = 4
     search_div: int = 2
+    cull: bool = False
 
     def __post_init__(self) -> None:
         if self.loop not in ("cells", "rows"):
@@ -74,12 +77,12 @@ class ForceTuning:
             key, _, val = item.partition("=")
             if key == "loop":
                 kw[key] = val
-            elif key == "fast_math":
+            elif key in ("fast_math", "cull"):
                 kw[key] = val.lower() in ("1", "true", "yes", "on")
             elif key in ("min_blocks", "search_div"):
                 kw[key] = int(val)
             else:
-                raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks or search_div")
+                raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div or cull")
         return cls(**kw)
 
 
@@ -110,6 +113,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     ox_fn = unit_ox(cell_div)
     rows = tuning.loop == "rows"
     rows_i = int(rows)
+    cull_i = int(tuning.cull)
     kernel_options = {"module": "unique", "enable_backward": False}
     if tuning.fast_math:
         kernel_options["module_options"] = {"fast_math": True}
@@ -151,6 +155,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
             return
         npb = ctl_i[CI_NPB]
         pa = posl[i]
+        pl = wp.vec3(pa[0], pa[1], pa[2])
         va4 = velrho[i]
         va = wp.vec3(va4[0], va4[1], va4[2])
         rhoa = va4[3]
@@ -164,7 +169,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         if i < npb:
             # wall particle: continuity over fluid neighbours only, m_b = m_f (sph-core.md 3.1)
             for u in range(nunits):
-                su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i))
+                su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2)
                 offx0 = float(su[2]) * grid.scell[0]
                 offy = float(su[7]) * grid.scell[1]
                 offz = float(su[8]) * grid.scell[2]
@@ -210,7 +215,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 massb = fp.massb
                 viscof = vp.visco_bound
             for u in range(nunits):
-                su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i))
+                su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2)
                 offx0 = float(su[2]) * grid.scell[0]
                 offy = float(su[7]) * grid.scell[1]
                 offz = float(su[8]) * grid.scell[2]

@@ -12,10 +12,11 @@ from solver.physics.eos import Tait
 from solver.state import CI_NP, CI_NPB, CI_SIZE, TYPE_FIXED, TYPE_FLUID, ParticleState, make_code
 
 
-def _count_kernel(cell_div: int, rows: bool):
+def _count_kernel(cell_div: int, rows: bool, cull: bool):
     """Neighbour counter with the force pass's iteration (the same functions, the same x-offset rule)."""
     ox_fn = unit_ox(cell_div)
     rows_i = int(rows)
+    cull_i = int(cull)
 
     @wp.kernel(module="unique", enable_backward=False)
     def count_neighbours(grid: Grid, begin: wp.array(dtype=wp.int32), keys: wp.array(dtype=wp.int32),
@@ -32,7 +33,8 @@ def _count_kernel(cell_div: int, rows: bool):
         for side in range(2):
             space = grid.nct * (1 - side)
             for u in range(nunits):
-                su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i))
+                su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i),
+                                  wp.vec3(pa[0], pa[1], pa[2]), ks2)
                 for j in range(su[0], su[1]):
                     pb = posl[j]
                     ox = su[2]
@@ -49,7 +51,7 @@ def _count_kernel(cell_div: int, rows: bool):
     return count_neighbours
 
 
-_COUNT = {(d, r): _count_kernel(d, r) for d in (1, 2) for r in (False, True)}
+_COUNT = {(d, r, c): _count_kernel(d, r, c) for d in (1, 2) for r in (False, True) for c in (False, True)}
 
 
 def _brute_counts(pos: np.ndarray, ks: float, period: np.ndarray, scale: float) -> np.ndarray:
@@ -61,13 +63,14 @@ def _brute_counts(pos: np.ndarray, ks: float, period: np.ndarray, scale: float) 
     return ((r2 <= ks * ks * scale) & (r2 >= 1e-18)).sum(1)
 
 
+@pytest.mark.parametrize("cull", [False, True], ids=["all", "culled"])
 @pytest.mark.parametrize("rows", [False, True], ids=["cells", "rows"])
 @pytest.mark.parametrize("cell_div", [1, 2], ids=["full", "half"])
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("periodic_x", [False, True], ids=["open", "periodic_x"])
-def test_neighbours_match_brute_force(device, dim, periodic_x, cell_div, rows):
+def test_neighbours_match_brute_force(device, dim, periodic_x, cell_div, rows, cull):
     """Every particle finds exactly the particles within 2h (pairs within 1e-5 of the radius may go either way),
-    with cells of 2h and of h, cell by cell and row by row."""
+    with cells of 2h and of h, cell by cell and row by row, with and without culling by the cell bounds."""
     rng = np.random.default_rng(1 + dim + 2 * periodic_x)
     n = 400 if dim == 2 else 700
     ks = 0.05
@@ -98,7 +101,7 @@ def test_neighbours_match_brute_force(device, dim, periodic_x, cell_div, rows):
     wp.launch(prepare_interaction, dim=n, inputs=[cells.grid, st.sortkey, st.pos, st.velrho, ep, ctl_i, st.posl],
               device=device)
     counts = wp.zeros(n, dtype=wp.int32, device=device)
-    wp.launch(_COUNT[(cell_div, rows)], dim=n, inputs=[cells.grid, sorter.begin, st.sortkey, st.posl, ks * ks, n, counts],
+    wp.launch(_COUNT[(cell_div, rows, cull)], dim=n, inputs=[cells.grid, sorter.begin, st.sortkey, st.posl, ks * ks, n, counts],
               device=device)
     ci = ctl_i.numpy()
     assert ci[CI_NP] == n and ci[CI_NPB] == int((ptype == TYPE_FIXED).sum())

@@ -53,31 +53,34 @@ def test_wall_particles_only_continuity(device):
 @pytest.mark.parametrize("mode", ["full", "half"])
 @pytest.mark.parametrize("dim", [2, 3])
 def test_row_and_cell_loops_are_bit_identical(device, dim, mode):
-    """The two iterations of ForceTuning visit the same neighbours in the same order with the same arithmetic: bit
+    """The two iterations of ForceTuning, with or without culling, visit the same neighbours in the same order with
+    the same arithmetic: bit
     for bit on the CPU; on CUDA the compiler contracts the two loop shapes into different FMAs (1e-6 relative)."""
     from solver_cases import tank_case
 
     from solver.passes import ForceTuning
 
     out = []
-    for loop in ("cells", "rows"):
+    for loop, cull in (("cells", False), ("rows", False), ("cells", True), ("rows", True)):
         cfg, ini = tank_case(dim=dim, nx=12, nz=8, ny=5, params={"DensityDT": "1", "CellMode": mode})
-        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(loop=loop, search_div=0))
+        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(loop=loop, search_div=0, cull=cull))
         assert sim.cells.cell_div == (2 if mode == "half" else 1)
         sim.interact()
         out.append(sim.state.download("acerho").astype(np.float64))
     assert np.abs(out[0]).max() > 0
-    if device == "cpu":
-        assert np.array_equal(out[0], out[1])
-    else:
-        for k in range(4):
-            assert np.abs(out[0][:, k] - out[1][:, k]).max() <= 1e-6 * max(np.abs(out[0][:, k]).max(), 1e-3)
+    for other in out[1:]:  # culling skips candidates out of reach only: the same pairs in the same order
+        if device == "cpu":
+            assert np.array_equal(out[0], other)
+        else:
+            for k in range(4):
+                assert np.abs(out[0][:, k] - other[:, k]).max() <= 1e-6 * max(np.abs(out[0][:, k]).max(), 1e-3)
 
 
 def test_force_tuning_parse():
     from solver.passes import ForceTuning
 
-    assert ForceTuning.parse("loop=cells,fast_math=0,min_blocks=0,search_div=1") == ForceTuning("cells", False, 0, 1)
+    assert ForceTuning.parse("loop=cells,fast_math=0,min_blocks=0,search_div=1,cull=1") == ForceTuning(
+        "cells", False, 0, 1, True)
     assert ForceTuning.parse("") == ForceTuning()
     with pytest.raises(ValueError, match="expected loop"):
         ForceTuning.parse("unroll=2")
