@@ -93,6 +93,7 @@ def test_cell_mode_half_gives_the_same_interaction(device, dim):
     """Cells of h (CellMode half, 5-cell rows) find the same neighbours as cells of 2h: every interaction output
     agrees within float32 summation-order rounding (1e-5 of the largest value of each output)."""
     from solver_cases import tank_case
+
     from solver.passes import ForceTuning
 
     out = {}
