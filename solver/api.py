@@ -265,15 +265,17 @@ def execute(req: RunRequest, console: bool = False, on_part: Callable[[Any], Non
     blocks = mk_blocks_of(case)
     restart_state = None
     first_part = 0
+    zones = _inout_zones(base, cfg, req, dirout)
     if req.partbegin is not None:
         begin, first, rdir = req.partbegin
-        restart_state = rst.load_restart(Path(rdir), begin, cfg, info0)
+        restart_state = rst.load_restart(Path(rdir), begin, cfg, info0, zones=bool(zones))
         cfg = rst.restart_config(cfg, restart_state)
         first_part = begin if first is None else first
+        for z in zones:
+            z.load_restart(z.restart_file(Path(rdir), begin), restart_state.time)
     from .run import Simulation
 
     initial = rst.initial_state(cfg, info0, part0, restart_state)
-    zones = _inout_zones(base, cfg, req, dirout, restart_state is not None)
     sim = Simulation(cfg, initial, device, zones=zones)
     run_code = _run_code()
     now = _dt.datetime.now().strftime("%d-%m-%Y %H:%M:%S")
@@ -304,18 +306,14 @@ def execute(req: RunRequest, console: bool = False, on_part: Callable[[Any], Non
         runlog.close()
 
 
-def _inout_zones(base: Path, cfg: SolverConfig, req: RunRequest, dirout: Path, restart: bool) -> tuple:
-    """The case's ``<special><inout>`` zones (empty when there are none), in the mode of ``InOutMode``."""
+def _inout_zones(base: Path, cfg: SolverConfig, req: RunRequest, dirout: Path) -> tuple:
+    """The case's ``<special><inout>`` zones (empty when there are none), in the mode of ``InOutMode``; a restart
+    loads their state with :meth:`~solver.inout.InOutZones.load_restart` before the Simulation is built."""
     from .inout import InOutZones
 
     zones = InOutZones.from_case_xml(base.with_suffix(".xml"), cfg.dim, mode=req.overrides.get("InOutMode"),
                                      config=cfg, dirout=dirout)
-    if zones is None:
-        return ()
-    if restart:
-        raise ConfigError(f"{base}.xml: -partbegin with <inout> zones is not supported yet (the buffer state is not "
-                          "saved in Part files)")
-    return (zones,)
+    return () if zones is None else (zones,)
 
 
 def _mkdir(d: Path) -> bool:
@@ -538,6 +536,9 @@ class _LoopState:
         _add_run_values(part, snap, stats, self.cfg, dts)
         if self.extras_every(self.cpart):
             rst.add_restart_data(part, snap, self.cfg)
+            for z in getattr(self.sim, "zones", ()):
+                if hasattr(z, "save_restart"):
+                    z.save_restart(z.restart_file(self.writer.dirdata, self.cpart))
         excluded = None
         if nout:
             excluded = PartOutData(self.cpart, t, idp_out, np.asarray(exc.pos, np.float64),

@@ -186,6 +186,7 @@ class InOutZones:
         self.t = 0.0
         self.nstep = 0
         self._ready = False
+        self._restore: dict | None = None
         self.extra_capacity = 0
         if config is not None:
             self._prepare(config)
@@ -325,6 +326,11 @@ class InOutZones:
                 w = max(0.1, 20.0 * self.dp / vref)
             self.flows.append(ZoneFlow(z, vol, target, w))
         self._build_device_arrays(st)
+        if self._restore is not None:
+            self._apply_restore(st)
+            self._ready = True
+            log.info("inout: %d zone(s) restored at t=%.9g s, mode %s", len(zones), self.t, self.mode)
+            return
         self._ignore_mk_particles(st)
         pos = np.concatenate(new_pos) if new_pos else np.zeros((0, 3))
         zid = np.concatenate(new_zone) if new_zone else np.zeros(0, np.uint32)
@@ -845,6 +851,91 @@ class InOutZones:
                 self.zs_cols_host[o:o + nc] = res
         if self.zs_offsets:
             self.za.zs_cols.assign(self.zs_cols_host)
+
+    # -- restart ------------------------------------------------------------------------------------------------------
+    RESTART_VERSION = 1
+
+    @staticmethod
+    def restart_file(dirdata: Path, cpart: int) -> Path:
+        """The zones' state beside ``Part_<cpart>.bi4``."""
+        return Path(dirdata) / f"InOut_Rst_{cpart:04d}.json"
+
+    def save_restart(self, path: Path) -> None:
+        """Write the host state and the run-time device coefficients of the zones (atomically) for a restart.
+
+        Together with the PART's particle codes (``RstCode``) this is everything the zones carry from one step to the
+        next: counters and the flow-correction history of each zone, the next particle id, the imposed speed and
+        zsurf coefficients as the last step left them, the measured zsurf columns and the accounting rows so far.
+        """
+        import json
+
+        za = self.za
+        state = {
+            "version": self.RESTART_VERSION, "mode": self.mode, "t": self.t, "nstep": self.nstep,
+            "next_id": self.next_id, "next_out": self.next_out, "n_initial_buffer": self.n_initial_buffer,
+            "vtk_count": getattr(self, "_vtk_count", -1), "rows": self.rows,
+            "coef": za.coef.numpy().tolist(), "grid_vals": za.grid_vals.numpy().tolist(),
+            "zsurf_measured": list(getattr(self, "zsurf_measured", None) or []),
+            "zs_cols": za.zs_cols.numpy().tolist(),
+            "flows": [{"totals": f.totals.tolist(), "hist_t": f.hist_t, "hist_deficit": f.hist_deficit,
+                       "eps": f.eps, "last_out_t": f.last_out_t, "last_out_net": f.last_out_net, "zsurf": f.zsurf,
+                       "target": f.target} for f in self.flows],
+        }
+        with atomic_write(Path(path), mode="w") as fh:
+            json.dump(state, fh)
+
+    def load_restart(self, path: Path, time: float) -> None:
+        """Read :meth:`save_restart`'s file for a restart at ``time`` (applied in :meth:`setup`).
+
+        Raises:
+            ReadError: the file is missing or unreadable; CaseError: it belongs to another case or time.
+        """
+        import json
+
+        from formats.errors import ReadError
+
+        path = Path(path)
+        try:
+            state = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ReadError(f"{path}: not found; a restart with inout zones needs the zones' state written beside "
+                            "the PART (runs of this version write it with every PART that has restart extras)") from None
+        except (OSError, ValueError) as exc:
+            raise ReadError(f"{path}: cannot read the inout restart state: {exc}") from None
+        if state.get("version") != self.RESTART_VERSION:
+            raise CaseError(f"{path}: inout restart state version {state.get('version')!r}; expected "
+                            f"{self.RESTART_VERSION}")
+        if len(state.get("flows", [])) != len(self.definition.zones):
+            raise CaseError(f"{path}: {len(state.get('flows', []))} zones saved, the case has "
+                            f"{len(self.definition.zones)}")
+        if abs(float(state["t"]) - float(time)) > 1e-9 * max(1.0, abs(time)):
+            raise CaseError(f"{path}: saved at t={state['t']!r} s, the PART is at t={time!r} s")
+        if state.get("mode") != self.mode:
+            log.warning("inout restart: the run was in %s mode, it continues in %s mode", state.get("mode"), self.mode)
+        self._restore = state
+
+    def _apply_restore(self, st) -> None:
+        r = self._restore
+        self.t, self.nstep = float(r["t"]), int(r["nstep"])
+        self.next_id, self.next_out = int(r["next_id"]), float(r["next_out"])
+        self.n_initial_buffer = int(r["n_initial_buffer"])
+        self._vtk_count = int(r["vtk_count"])
+        self.rows = [dict(row) for row in r["rows"]]
+        for f, fr in zip(self.flows, r["flows"], strict=True):
+            f.totals = np.asarray(fr["totals"], dtype=np.int64)
+            f.hist_t, f.hist_deficit = [float(v) for v in fr["hist_t"]], [int(v) for v in fr["hist_deficit"]]
+            f.eps, f.last_out_t, f.last_out_net = float(fr["eps"]), float(fr["last_out_t"]), int(fr["last_out_net"])
+            f.zsurf = float(fr["zsurf"])
+            f.target = None if fr["target"] is None else float(fr["target"])
+        self.za.coef.assign(np.asarray(r["coef"], np.float32).reshape(-1, 4))
+        self.za.grid_vals.assign(np.asarray(r["grid_vals"], np.float32))
+        if r["zsurf_measured"] and getattr(self, "zsurf_measured", None) is not None:
+            self.zsurf_measured = [None if v is None else float(v) for v in r["zsurf_measured"]]
+        cols = np.asarray(r["zs_cols"], np.float32)
+        if getattr(self, "zs_cols_host", None) is not None and len(cols) == len(self.zs_cols_host):
+            self.zs_cols_host = cols.copy()
+            self.za.zs_cols.assign(cols)
+        self._restore = None
 
     def finish(self, sim=None) -> None:
         """Record a last accounting row at the current time when the run did not end on an output time."""

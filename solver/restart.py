@@ -13,7 +13,12 @@ name                      type      why
 ``RstRhopPre``            float     Verlet: rho^{n-1}
 ``RstVerletCount``        uint      Verlet: steps since the last Euler step
 ``RstTau0``, ``RstTau1``  float3    Laminar+SPS: the SPS stress tau/rho (xx, xy, xz) and (yy, yz, zz) of the step
+``RstCode``               uint      runs with inout zones: the particle code (zone membership of buffer particles)
 ========================  ========  ============================================================================
+
+A run with inout zones also writes ``InOut_Rst_XXXX.json`` beside each such PART: the zones' host state (counters,
+flow-correction history, next particle id, accounting rows), which :meth:`solver.inout.InOutZones.load_restart`
+reads back.
 
 ``SymplecticDtPre`` (the dt of the next Symplectic step) is a standard PART value. The restart also keeps the
 original run's map limits (root ``MapPosMin/Max``) as the fixed domain, as DualSPHysics does, so the cell grid and
@@ -49,6 +54,7 @@ VEL_PRE = "RstVelPre"
 RHOP_PRE = "RstRhopPre"
 VERLET_COUNT = "RstVerletCount"
 TAU = ("RstTau0", "RstTau1")
+CODE = "RstCode"
 
 
 @dataclass
@@ -68,6 +74,7 @@ class RestartState:
     verlet_count: int | None = None
     tau: np.ndarray | None = None
     symplectic_dt_pre: float | None = None
+    code: np.ndarray | None = None
     map_pos_min: tuple[float, float, float] | None = None
     map_pos_max: tuple[float, float, float] | None = None
     partout_history: list[PartOutData] = field(default_factory=list)
@@ -80,8 +87,9 @@ def _array(part: PartData, name: str) -> np.ndarray | None:
     return None
 
 
-def load_restart(dirdata: Path, begin: int, cfg: Any, case_info: CaseInfo) -> RestartState:
-    """Read ``<dirdata>/Part_<begin>.bi4`` and the excluded particles up to it.
+def load_restart(dirdata: Path, begin: int, cfg: Any, case_info: CaseInfo, zones: bool = False) -> RestartState:
+    """Read ``<dirdata>/Part_<begin>.bi4`` and the excluded particles up to it (``zones``: the case has inout zones,
+    whose particles carry ids beyond CaseNp and whose codes the PART must hold).
 
     Raises:
         ReadError: the PART is missing or unreadable.
@@ -94,7 +102,7 @@ def load_restart(dirdata: Path, begin: int, cfg: Any, case_info: CaseInfo) -> Re
     if info.counts != case_info.counts or bool(info.data2d) != bool(case_info.data2d):
         raise CaseError(f"{path}: PART of another case: counts {info.counts} / 2D={info.data2d}, the case has "
                         f"{case_info.counts} / 2D={case_info.data2d}")
-    if part.npok and int(part.idp.max()) >= case_info.case_np:
+    if part.npok and int(part.idp.max()) >= case_info.case_np and not zones:
         raise CaseError(f"{path}: particle id {int(part.idp.max())} is outside the case (CaseNp={case_info.case_np})")
     posd = _array(part, POSD)
     pos = np.asarray(posd, np.float64) if posd is not None else part.pos
@@ -104,6 +112,12 @@ def load_restart(dirdata: Path, begin: int, cfg: Any, case_info: CaseInfo) -> Re
     st.symplectic_dt_pre = part.extra("SymplecticDtPre")
     if info.map_pos_min != info.map_pos_max:
         st.map_pos_min, st.map_pos_max = tuple(info.map_pos_min), tuple(info.map_pos_max)
+    code = _array(part, CODE)
+    if zones:
+        if code is None:
+            raise CaseError(f"{path}: a restart with inout zones needs the particle codes ({CODE}), which this PART "
+                            "does not hold (written without restart extras, or by another program)")
+        st.code = np.asarray(code, np.uint32)
     t0, t1 = _array(part, TAU[0]), _array(part, TAU[1])
     if t0 is not None and t1 is not None:
         st.tau = np.concatenate([t0, t1], axis=1).astype(np.float32)
@@ -151,6 +165,8 @@ def initial_state(cfg: Any, case_info: CaseInfo, case_part: PartData, rst: Resta
         extra["verlet_count"] = np.array([rst.verlet_count or 0], dtype=np.int32)
     if rst.tau is not None:
         extra["tau"] = rst.tau
+    if rst.code is not None:
+        extra["code"] = rst.code
     return InitialState(idp=rst.idp, pos=rst.pos, vel=rst.vel, rhop=rst.rhop, time=rst.time, step=rst.step,
                         symplectic_dtpre=float(rst.symplectic_dt_pre or 0.0), extra=extra)
 
@@ -169,6 +185,8 @@ def add_restart_data(part: PartData, snap: Any, cfg: Any) -> None:
         tau = np.asarray(ex["tau"], np.float32)
         part.extra_arrays.append(_jarray(TAU[0], JType.FLOAT3, tau[:, :3]))
         part.extra_arrays.append(_jarray(TAU[1], JType.FLOAT3, tau[:, 3:6]))
+    if "code" in ex:
+        part.extra_arrays.append(_jarray(CODE, JType.UINT, np.asarray(ex["code"], np.uint32)))
 
 
 def _jarray(name: str, jtype: JType, data: np.ndarray) -> Any:

@@ -129,7 +129,8 @@ class Snapshot:
         dtmin_adjusted: steps (total) whose dt was raised to DtMin.
         npok, nbound, nfluid: valid particle counts; nout_total: excluded since the start.
         symplectic_dtpre: dt of the next Symplectic step.
-        extra: exact-restart state: ``velrho_m1`` (N, 4) Verlet, ``tau`` (N, 6) SPS, ``verlet_count`` (1,).
+        extra: exact-restart state: ``velrho_m1`` (N, 4) Verlet, ``tau`` (N, 6) SPS, ``verlet_count`` (1,), ``code``
+            (N,) uint32 when the run has inout zones.
     """
 
     time: float
@@ -220,7 +221,8 @@ class Simulation:
         velrho = np.concatenate([initial.vel.astype(np.float32), initial.rhop[:, None].astype(np.float32)], axis=1)
         velrho[~fluid, :3] = 0.0
         st.upload("idp", initial.idp)
-        st.upload("code", make_code(ptype))
+        code = initial.extra.get("code")
+        st.upload("code", make_code(ptype) if code is None else np.asarray(code, np.uint32))
         st.upload("pos", initial.pos)
         st.upload("velrho", velrho)
         if st.has("velrho_m1"):
@@ -429,6 +431,8 @@ class Simulation:
             snap.extra["verlet_count"] = np.array([ci[CI_VCOUNT]], dtype=np.int32)
         if st.has("tau"):
             snap.extra["tau"] = st.download("tau", 0, npok)
+        if self.zones:  # zone membership of buffer particles (code bits) for a restart with zones
+            snap.extra["code"] = st.download("code", 0, npok)
         diagnostics.check_finite(snap.time, snap.pos, snap.vel, snap.rhop)
         diagnostics.warn_excluded(len(exc), self.nfluid_initial, self._thresholds)
         self._nout_total += len(exc)
