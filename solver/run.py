@@ -276,6 +276,7 @@ class Simulation:
         self._tau_new = st.tau_new if st.has("tau_new") else dummy6
         self.launcher = Launcher(self.device)
         self._recorded: tuple[int, list, Any] | None = None
+        self._sort_record: tuple[tuple[int, bool], list] | None = None
         #: capture each step into a CUDA graph (CUDA only; off with zones, whose particle count changes often)
         self.use_graph = not self.zones
         self.neighbours = CellSort(st, self.cells, self.ctl_i,
@@ -307,7 +308,21 @@ class Simulation:
                 wp.load_module(k.module, device=self.device)
 
     def sort(self, step_end: bool = True) -> None:
-        """Cell sort + pre-interaction arrays (cell-local positions, pressure); MinFluidStop only at step ends."""
+        """Cell sort + pre-interaction arrays (cell-local positions, pressure); MinFluidStop only at step ends.
+
+        Inside a step it is part of the step's record. Called on its own (by the inout zones after every step, which
+        changes the particles) its ~10 launches are replayed from a record of the same particle count, as the step
+        is: packing each launch's arguments anew costs ~40 us of Python per launch.
+        """
+        if self.launcher.recording:
+            self._sort_launches(step_end)
+            return
+        key = (self.state.n, step_end)
+        if self._sort_record is None or self._sort_record[0] != key:
+            self._sort_record = (key, self.launcher.record(lambda: self._sort_launches(step_end)))
+        replay(self._sort_record[1])
+
+    def _sort_launches(self, step_end: bool) -> None:
         st = self.state
         self.neighbours.sort(check_stop=step_end)
         if st.n:
@@ -347,6 +362,7 @@ class Simulation:
     def invalidate(self) -> None:
         """Drop the recorded step: call after changing a parameter struct or reallocating an array."""
         self._recorded = None
+        self._sort_record = None
 
     def _launch_step(self) -> None:
         """Launch one step: hooks, then the integrator's schedule, replayed from a record while n is unchanged."""
