@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import warp as wp
 
+from formats.errors import ConfigError
+
 from .neighbours import Grid, cell_corner, cell_from_key, stencil_unit, unit_ox
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
@@ -86,9 +88,22 @@ class ForceTuning:
         return cls(**kw)
 
 
-#: the tuning a run uses unless told otherwise; WARPSPH_FORCE_TUNING (same syntax as ForceTuning.parse) overrides it
-#: for benchmark sweeps through the normal command line (docs/PERFORMANCE.md)
-DEFAULT_TUNING = ForceTuning.parse(os.environ.get("WARPSPH_FORCE_TUNING", ""))
+#: the measured-fastest tuning (the dataclass defaults)
+DEFAULT_TUNING = ForceTuning()
+
+
+def default_tuning() -> ForceTuning:
+    """The tuning a run uses unless told otherwise: WARPSPH_FORCE_TUNING (ForceTuning.parse syntax) over the defaults,
+    for benchmark sweeps through the normal command line (docs/PERFORMANCE.md).
+
+    Raises:
+        ConfigError: the variable does not parse.
+    """
+    text = os.environ.get("WARPSPH_FORCE_TUNING", "")
+    try:
+        return ForceTuning.parse(text)
+    except ValueError as exc:
+        raise ConfigError(f"WARPSPH_FORCE_TUNING={text!r}: {exc}") from None
 
 _FORCE_PASSES: dict[tuple, object] = {}
 

@@ -27,9 +27,9 @@ from .integrators import INTEGRATORS
 from .launch import Launcher, replay
 from .neighbours import CellGrid, CellSort
 from .passes import (
-    DEFAULT_TUNING,
     ForceParams,
     ForceTuning,
+    default_tuning,
     force_pass,
     hand_over_tau,
     prepare_interaction,
@@ -195,7 +195,7 @@ class Simulation:
     def __init__(self, config: SolverConfig, initial: InitialState, device: str = "cpu",
                  zones: Sequence[Any] = (), tuning: ForceTuning | None = None) -> None:
         self.config = config
-        self.tuning = tuning if tuning is not None else DEFAULT_TUNING
+        self.tuning = tuning if tuning is not None else default_tuning()
         self.device = wp.get_device(device)
         self.zones = tuple(zones)
         self.stop_reason: str | None = None

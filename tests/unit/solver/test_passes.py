@@ -107,3 +107,16 @@ def test_cell_mode_half_gives_the_same_interaction(device, dim):
     assert np.abs(full[:, 2]).max() > 1.0  # a_z: the pressure gradient against gravity
     for k in range(4):  # acceleration and drho/dt
         assert np.abs(full[:, k] - half[:, k]).max() <= 1e-5 * max(np.abs(full[:, k]).max(), 1e-3)
+
+
+def test_default_tuning_from_the_environment(monkeypatch):
+    from formats.errors import ConfigError
+    from solver.passes import DEFAULT_TUNING, ForceTuning, default_tuning
+
+    monkeypatch.delenv("WARPSPH_FORCE_TUNING", raising=False)
+    assert default_tuning() == DEFAULT_TUNING == ForceTuning()
+    monkeypatch.setenv("WARPSPH_FORCE_TUNING", "fast_math=0,search_div=1")
+    assert default_tuning() == ForceTuning(fast_math=False, search_div=1)
+    monkeypatch.setenv("WARPSPH_FORCE_TUNING", "loop=tiles")
+    with pytest.raises(ConfigError, match="WARPSPH_FORCE_TUNING='loop=tiles'"):
+        default_tuning()
