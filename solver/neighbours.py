@@ -4,8 +4,10 @@ Layout (as DualSPHysics): sort key = linear cell index ``cx + ncx*(cy + ncy*cz)`
 ``nct + cell`` for fluid particles, ``2 nct`` for excluded particles (kept at the tail until the next snapshot
 records them) and ``2 nct + 1`` for inactive particles (inlet buffers) and ``2 nct + 2`` for dead ones (excluded and already
 reported: cut off by the next sort). One ``wp.utils.radix_sort_pairs`` orders the
-keys; every sorted state array is gathered through the permutation; ``begin[k]`` (CSR, one binary search per key)
-gives the particle range of key k, so ``np = begin[2 nct]`` and ``npb = begin[nct]``.
+keys; ``begin[k]`` (CSR, one binary search per key) gives the particle range of key k, so ``np = begin[2 nct]`` and
+``npb = begin[nct]``; then every sorted state array is gathered through the permutation. The keys are not kept: the
+passes take a particle's cell from its position (:func:`cell_of`, as the key was computed), so the keys' bytes serve
+the gathers (``solver.state`` work block).
 
 Periodic axes use wrapped cell indices instead of copies: the period L is split into ``nc = floor(L/2h) >= 3`` cells
 of size ``L/nc >= 2h``, so a neighbour in the wrapped cell ``c+o`` is at ``posl_b + o*scell`` in the frame of a and
@@ -73,17 +75,6 @@ def cell_of(grid: Grid, pos: wp.vec3d) -> wp.vec3i:
     cy = int(wp.floor((pos[1] - grid.dmin[1]) / grid.scelld[1]))
     cz = int(wp.floor((pos[2] - grid.dmin[2]) / grid.scelld[2]))
     return wp.vec3i(wp.clamp(cx, 0, grid.ncx - 1), wp.clamp(cy, 0, grid.ncy - 1), wp.clamp(cz, 0, grid.ncz - 1))
-
-
-@wp.func
-def cell_from_key(grid: Grid, key: int) -> wp.vec3i:
-    """Cell indices of a (boundary or fluid) sort key."""
-    c = key
-    if c >= grid.nct:
-        c = c - grid.nct
-    cx = c % grid.ncx
-    t = c / grid.ncx
-    return wp.vec3i(cx, t % grid.ncy, t / grid.ncy)
 
 
 @wp.func
@@ -456,12 +447,14 @@ class CellSort:
         if n > 0:
             L.launch(compute_keys, n, [self.cells.grid, st.pos, st.code, st.sortkey, st.sortval])
             L.call(wp.utils.radix_sort_pairs, st.sortkey, st.sortval, n, end_bit=self.key_bits)
+        # the sorted keys are used here for the last time: the gathers below reuse their bytes (solver.state)
+        L.launch(compute_begin, self.cells.nkeys, [st.sortkey, n, self.cells.nct, self.min_fluid, int(check_stop),
+                                                   self.begin, self.ctl_i])
+        if n > 0:
             for f in st.sorted_fields():
                 arr = getattr(st, f.name)
                 tmp = st.scratch_view(f.dtype)
                 L.launch(GATHER[f.dtype], n, [arr, st.sortval, tmp])
                 L.call(wp.copy, arr, tmp, count=n)
-        L.launch(compute_begin, self.cells.nkeys, [st.sortkey, n, self.cells.nct, self.min_fluid, int(check_stop),
-                                                   self.begin, self.ctl_i])
 
 # ruff: noqa: UP018, RUF046  (Warp kernels: typed literals declare dynamic loop variables)

@@ -17,7 +17,7 @@ import warp as wp
 
 from formats.errors import ConfigError
 
-from .neighbours import Grid, cell_corner, cell_from_key, stencil_unit, unit_ox
+from .neighbours import Grid, cell_corner, cell_of, stencil_unit, unit_ox
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
 from .physics.shifting import ShiftParams, shift_displacement
@@ -119,7 +119,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     """Return the interaction kernel for option classes (smoothing, viscosity, DDT, shifting, boundary), dim, cell
     mode (``cell_div`` 1 = full, 2 = half) and :class:`ForceTuning`.
 
-    Kernel arguments: ``grid, begin, keys, ctl_i, posl, velrho, tau, fp, kp, vp, dp, acerho, viscdt, tau_new,
+    Kernel arguments: ``grid, begin, pos, ctl_i, posl, velrho, tau, fp, kp, vp, dp, acerho, viscdt, tau_new,
     shift``. Gather form (sph-core.md 8.3): each particle sums its own neighbours, no atomics. Boundary particles
     (the first npb) get only the continuity rate over fluid neighbours; fluid particles get a (no gravity, a_y = 0
     in 2-D), drho/dt with DDT, the viscous dt term, SPS tau (written to ``tau_new``) and the shifting sums.
@@ -157,7 +157,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     tau_fn = getattr(visc, "tau", None)
 
     @wp.kernel(**kernel_options)
-    def compute_forces(grid: Grid, begin: wp.array(dtype=wp.int32), keys: wp.array(dtype=wp.int32),
+    def compute_forces(grid: Grid, begin: wp.array(dtype=wp.int32), pos: wp.array(dtype=wp.vec3d),
                        ctl_i: wp.array(dtype=wp.int32), posl: wp.array(dtype=wp.vec4),
                        velrho: wp.array(dtype=wp.vec4), tau: wp.array(dtype=vec6), fp: ForceParams,
                        kp: SmoothParams, vp: ViscoParams, dp: DdtParams, acerho: wp.array(dtype=wp.vec4),
@@ -175,7 +175,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         va = wp.vec3(va4[0], va4[1], va4[2])
         rhoa = va4[3]
         pressa = pa[3]
-        cell = cell_from_key(grid, keys[i])
+        cell = cell_of(grid, pos[i])
         nunits = grid.nstencil
         if wp.static(rows):
             nunits = grid.nrows * grid.nseg
@@ -303,15 +303,14 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
 
 
 @wp.kernel
-def prepare_interaction(grid: Grid, keys: wp.array(dtype=wp.int32), pos: wp.array(dtype=wp.vec3d),
-                        velrho: wp.array(dtype=wp.vec4), ep: TaitParams, ctl_i: wp.array(dtype=wp.int32),
-                        posl: wp.array(dtype=wp.vec4)):
+def prepare_interaction(grid: Grid, pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), ep: TaitParams,
+                        ctl_i: wp.array(dtype=wp.int32), posl: wp.array(dtype=wp.vec4)):
     """Pre-interaction: cell-local float position and Tait pressure of every valid particle (after each sort)."""
     i = wp.tid()
     if i >= ctl_i[CI_NP]:
         return
-    corner = cell_corner(grid, cell_from_key(grid, keys[i]))
     p = pos[i]
+    corner = cell_corner(grid, cell_of(grid, p))
     posl[i] = wp.vec4(float(p[0] - corner[0]), float(p[1] - corner[1]), float(p[2] - corner[2]),
                       tait_pressure(velrho[i][3], ep))
 

@@ -326,8 +326,8 @@ class Simulation:
         st = self.state
         self.neighbours.sort(check_stop=step_end)
         if st.n:
-            self.launcher.launch(prepare_interaction, st.n, [self.cells.grid, st.sortkey, st.pos, st.velrho,
-                                                             self.eos_params, self.ctl_i, st.posl])
+            self.launcher.launch(prepare_interaction, st.n, [self.cells.grid, st.pos, st.velrho, self.eos_params,
+                                                             self.ctl_i, st.posl])
 
     def interact(self) -> None:
         """Force/continuity pass over the sorted state (and the SPS tau hand-over)."""
@@ -335,7 +335,7 @@ class Simulation:
         if st.n == 0:
             return
         L = self.launcher
-        L.launch(self.force_kernel, st.n, [self.cells.grid, self.neighbours.begin, st.sortkey, self.ctl_i, st.posl,
+        L.launch(self.force_kernel, st.n, [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl,
                                            st.velrho, self._tau, self.force_params, self.kernel_params,
                                            self.visco_params, self.ddt_params, st.acerho, st.viscdt, self._tau_new,
                                            self.shift_array])

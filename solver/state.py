@@ -19,9 +19,10 @@ bits   mask    meaning
 16-31          mk block index (position of the block in Case.xml ``<particles>``)
 ====== ======= ==========================================================================================
 
-Memory: the interaction arrays (``posl``, ``acerho``, ``viscdt``) and the sort buffers (``sortval``, ``scratch``) are
-never alive at the same time, so they share one ``work`` block (:data:`WORK_VIEWS`); the Verlet layout costs 108 bytes
-per particle of capacity (Symplectic 132), below the 110 of the performance issue for the benchmark's Verlet runs.
+Memory: the interaction arrays (``posl``, ``acerho``, ``viscdt``) and the sort buffers (``sortkey``, ``sortval``,
+``scratch``) are never alive at the same time, so they share one ``work`` block (:data:`WORK_VIEWS`); within the sort
+the keys die once the cell begin array is built, before the gathers use the scratch. The Verlet layout costs 100 bytes
+per particle of capacity (Symplectic 124).
 
 Positions: ``pos`` is float64 (the integration state, DualSPHysics semantics); after every sort the interaction copy
 ``posl`` (float32 vec4) holds the position relative to the corner of the particle's cell (size >= 2h) in ``xyz`` and
@@ -110,7 +111,6 @@ FIELDS: tuple[Field, ...] = (
     Field("code", wp.uint32, 4, "always", True, "bit fields, see module docstring"),
     Field("pos", wp.vec3d, 24, "always", True, "position [m], float64 integration state"),
     Field("velrho", wp.vec4, 16, "always", True, "velocity [m/s] in xyz, density [kg/m^3] in w"),
-    Field("sortkey", wp.int32, 8, "always", False, "cell sort key (2 per particle: radix-sort buffer)"),
     Field("work", wp.float32, 36, "always", False, "interaction arrays or sort buffers, see WORK_VIEWS"),
     Field("velrho_m1", wp.vec4, 16, "verlet", True, "Verlet velocity/density at step n-1"),
     Field("pos_pre", wp.vec3d, 24, "symplectic", True, "Symplectic position at step n"),
@@ -133,7 +133,8 @@ class WorkView:
         dtype: Warp dtype of one element.
         offset: byte offset per particle of capacity (the view starts at ``offset * capacity`` bytes).
         per_particle: elements per particle of capacity.
-        phase: ``"interaction"`` (sort end -> update) or ``"sort"`` (inside the sort only).
+        phases: when it is alive: ``"interaction"`` (sort end -> update), ``"radix"`` (keys computed -> cell begin
+            found), ``"gather"`` (the permutation applied to every sorted array).
         doc: what it holds.
     """
 
@@ -141,7 +142,7 @@ class WorkView:
     dtype: object
     offset: int
     per_particle: int
-    phase: str
+    phases: tuple[str, ...]
     doc: str
 
     @property
@@ -151,11 +152,13 @@ class WorkView:
 
 
 WORK_VIEWS: tuple[WorkView, ...] = (
-    WorkView("posl", wp.vec4, 0, 1, "interaction", "cell-local position [m] in xyz, pressure [Pa] in w"),
-    WorkView("acerho", wp.vec4, 16, 1, "interaction", "interaction acceleration (no gravity) xyz, drho/dt in w"),
-    WorkView("viscdt", wp.float32, 32, 1, "interaction", "max_b (v_ab.r_ab)/(r^2+eta2), >= 0 [1/s]"),
-    WorkView("sortval", wp.int32, 0, 2, "sort", "sort permutation (2 per particle: radix-sort buffer)"),
-    WorkView("scratch", wp.vec3d, 8, 1, "sort", "gather buffer of the sort, viewed per dtype (<= 24 bytes)"),
+    WorkView("posl", wp.vec4, 0, 1, ("interaction",), "cell-local position [m] in xyz, pressure [Pa] in w"),
+    WorkView("acerho", wp.vec4, 16, 1, ("interaction",), "interaction acceleration (no gravity) xyz, drho/dt in w"),
+    WorkView("viscdt", wp.float32, 32, 1, ("interaction",), "max_b (v_ab.r_ab)/(r^2+eta2), >= 0 [1/s]"),
+    WorkView("sortval", wp.int32, 0, 2, ("radix", "gather"), "sort permutation (2 per particle: radix-sort buffer)"),
+    WorkView("sortkey", wp.int32, 8, 2, ("radix",), "cell sort key (2 per particle: radix-sort buffer); dead once "
+             "the cell begin array is built, the passes take a particle's cell from its position"),
+    WorkView("scratch", wp.vec3d, 8, 1, ("gather",), "gather buffer of the sort, viewed per dtype (<= 24 bytes)"),
 )
 _SCRATCH = WORK_VIEWS[-1]
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from solver.neighbours import CellGrid, CellSort, Grid, cell_from_key, stencil_unit, unit_ox
+from solver.neighbours import CellGrid, CellSort, Grid, cell_of, stencil_unit, unit_ox
 from solver.passes import prepare_interaction
 from solver.physics.eos import Tait
 from solver.state import CI_NP, CI_NPB, CI_SIZE, TYPE_FIXED, TYPE_FLUID, ParticleState, make_code
@@ -19,13 +19,13 @@ def _count_kernel(cell_div: int, rows: bool, cull: bool):
     cull_i = int(cull)
 
     @wp.kernel(module="unique", enable_backward=False)
-    def count_neighbours(grid: Grid, begin: wp.array(dtype=wp.int32), keys: wp.array(dtype=wp.int32),
+    def count_neighbours(grid: Grid, begin: wp.array(dtype=wp.int32), pos: wp.array(dtype=wp.vec3d),
                          posl: wp.array(dtype=wp.vec4), ks2: float, n: int, counts: wp.array(dtype=wp.int32)):
         i = wp.tid()
         if i >= n:
             return
         pa = posl[i]
-        cell = cell_from_key(grid, keys[i])
+        cell = cell_of(grid, pos[i])
         nunits = grid.nstencil
         if wp.static(rows):
             nunits = grid.nrows * grid.nseg
@@ -98,14 +98,18 @@ def test_neighbours_match_brute_force(device, dim, periodic_x, cell_div, rows, c
     sorter.sort()
     ep = Tait.Params()
     Tait.fill(ep, 1e5, 1000.0, 7.0)
-    wp.launch(prepare_interaction, dim=n, inputs=[cells.grid, st.sortkey, st.pos, st.velrho, ep, ctl_i, st.posl],
+    wp.launch(prepare_interaction, dim=n, inputs=[cells.grid, st.pos, st.velrho, ep, ctl_i, st.posl],
               device=device)
     counts = wp.zeros(n, dtype=wp.int32, device=device)
-    wp.launch(_COUNT[(cell_div, rows, cull)], dim=n, inputs=[cells.grid, sorter.begin, st.sortkey, st.posl, ks * ks, n, counts],
+    wp.launch(_COUNT[(cell_div, rows, cull)], dim=n, inputs=[cells.grid, sorter.begin, st.pos, st.posl, ks * ks, n, counts],
               device=device)
     ci = ctl_i.numpy()
     assert ci[CI_NP] == n and ci[CI_NPB] == int((ptype == TYPE_FIXED).sum())
-    keys = st.sortkey.numpy()[:n]
+    # sorted by key (the keys' bytes are reused after the sort, so they are recomputed here from the positions)
+    pos_sorted, code_sorted = st.download("pos"), st.download("code")
+    c = np.clip(np.floor((pos_sorted - cells.dmin) / cells.scell).astype(np.int64), 0, np.array(cells.ncells) - 1)
+    keys = c[:, 0] + cells.ncells[0] * (c[:, 1] + cells.ncells[1] * c[:, 2])
+    keys = keys + cells.nct * ((code_sorted & 3) == TYPE_FLUID)
     assert (np.diff(keys) >= 0).all()
     idp = st.download("idp")
     assert np.array_equal(np.sort(idp), np.arange(n))

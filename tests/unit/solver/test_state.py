@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 import warp as wp
@@ -21,26 +23,28 @@ from solver.state import (
 
 def test_bytes_per_particle_budget():
     """The Verlet layout (the benchmark's) meets the performance issue's 110 bytes/particle; the others stay < 200."""
-    assert bytes_per_particle({"verlet"}) == 108
-    assert bytes_per_particle({"symplectic"}) == 132
+    assert bytes_per_particle({"verlet"}) == 100
+    assert bytes_per_particle({"symplectic"}) == 124
     assert bytes_per_particle({"symplectic", "shifting"}) < 200
 
 
 def test_work_views_fit_and_do_not_overlap_within_a_phase():
     """Views of one phase never share bytes; every view lies inside the work block."""
     work = next(f for f in FIELDS if f.name == "work")
-    for phase in ("interaction", "sort"):
-        spans = sorted((v.offset, v.offset + v.nbytes) for v in WORK_VIEWS if v.phase == phase)
-        assert all(a[1] <= b[0] for a, b in zip(spans, spans[1:]))
+    for phase in ("interaction", "radix", "gather"):
+        spans = sorted((v.offset, v.offset + v.nbytes) for v in WORK_VIEWS if phase in v.phases)
+        assert all(a[1] <= b[0] for a, b in itertools.pairwise(spans))
         assert spans[-1][1] <= work.nbytes
 
 
 def test_work_views_alias_the_block(device):
-    """posl and the sort permutation share bytes (the point of the block); scratch views start after sortval."""
+    """posl and the sort permutation share bytes (the point of the block); the keys and the scratch start after the
+    permutation's two halves."""
     st = ParticleState(8, {"verlet"}, device)
     assert st.posl.ptr == st.work.ptr == st.sortval.ptr
     assert st.acerho.ptr == st.work.ptr + 16 * 8 and st.viscdt.ptr == st.work.ptr + 32 * 8
-    assert st.scratch_view(wp.vec3d).ptr == st.work.ptr + 8 * 8
+    assert st.sortkey.ptr == st.scratch_view(wp.vec3d).ptr == st.work.ptr + 8 * 8
+    assert st.sortkey.shape[0] == 16 and st.scratch_view(wp.vec3d).ptr % 8 == 0
     st.upload("posl", np.ones((8, 4), np.float32))
     assert np.all(st.work.numpy()[:32] == 1.0)
     with pytest.raises(ValueError):
@@ -60,7 +64,7 @@ def test_table_consistency():
 def test_allocation(device):
     st = ParticleState(10, {"verlet", "sps"}, device)
     assert st.has("tau") and st.has("velrho_m1") and not st.has("pos_pre")
-    assert st.sortkey.shape[0] == 20 and st.pos.shape[0] == 10
+    assert st.sortkey.shape[0] == 20 and st.sortval.shape[0] == 20 and st.pos.shape[0] == 10
     assert st.bytes_per_particle == bytes_per_particle({"verlet", "sps"})
     st.n = 3
     st.upload("pos", np.arange(9.0).reshape(3, 3))
