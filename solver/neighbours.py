@@ -238,6 +238,13 @@ def stencil_unit(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, u:
 
 
 @wp.func
+def unit_offset(grid: Grid, su: StencilUnit) -> wp.vec3:
+    """Offset [m] of a unit's cells from a's cell: exact for a cell unit; for a row unit the x part is the row's first
+    cell's (the pass adds the per-particle x offset, :func:`unit_ox_full` / :func:`unit_ox_half`)."""
+    return wp.vec3(float(su[2]) * grid.scell[0], float(su[7]) * grid.scell[1], float(su[8]) * grid.scell[2])
+
+
+@wp.func
 def unit_ox_full(su: StencilUnit, j: int) -> int:
     """x cell offset of unit particle j, CellMode full (a row spans at most 3 cells)."""
     return su[2] + wp.where(j >= su[3], 1, 0) + wp.where(j >= su[4], 1, 0)

@@ -17,7 +17,7 @@ import warp as wp
 
 from formats.errors import ConfigError
 
-from .neighbours import Grid, cell_corner, cell_of, stencil_unit, unit_ox
+from .neighbours import Grid, StencilUnit, cell_corner, cell_of, stencil_unit, unit_offset, unit_ox
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
 from .physics.shifting import ShiftParams, shift_displacement
@@ -137,6 +137,14 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     if key in _FORCE_PASSES:
         return _FORCE_PASSES[key]
 
+    @wp.func
+    def pair_dx(grid: Grid, su: StencilUnit, off: wp.vec3, j: int, pa: wp.vec4, pb: wp.vec4) -> wp.vec3:
+        """a - b [m] of unit particle j from the cell-local positions (row units: x offset per particle)."""
+        offx = off[0]
+        if wp.static(rows):
+            offx = float(wp.static(ox_fn)(su, j)) * grid.scell[0]
+        return wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - off[1], pa[2] - pb[2] - off[2])
+
     wall_ddt = ddt.wall_rule(boundary.wall_kind)
     ddt_on = bool(ddt.enabled)
     ddt_wall_cancel = ddt_on and wall_ddt == "cancel"
@@ -185,15 +193,10 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
             # wall particle: continuity over fluid neighbours only, m_b = m_f (sph-core.md 3.1)
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2)
-                offx0 = float(su[2]) * grid.scell[0]
-                offy = float(su[7]) * grid.scell[1]
-                offz = float(su[8]) * grid.scell[2]
+                off = unit_offset(grid, su)
                 for j in range(su[0], su[1]):
                     pb = posl[j]
-                    offx = offx0
-                    if wp.static(rows):
-                        offx = float(wp.static(ox_fn)(su, j)) * grid.scell[0]
-                    dx = wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - offy, pa[2] - pb[2] - offz)
+                    dx = pair_dx(grid, su, off, j, pa, pb)
                     r2 = wp.dot(dx, dx)
                     if r2 <= fp.ks2 and r2 >= 1.0e-18:
                         fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
@@ -231,15 +234,10 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 viscof = vp.visco_bound
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2)
-                offx0 = float(su[2]) * grid.scell[0]
-                offy = float(su[7]) * grid.scell[1]
-                offz = float(su[8]) * grid.scell[2]
+                off = unit_offset(grid, su)
                 for j in range(su[0], su[1]):
                     pb = posl[j]
-                    offx = offx0
-                    if wp.static(rows):
-                        offx = float(wp.static(ox_fn)(su, j)) * grid.scell[0]
-                    dx = wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - offy, pa[2] - pb[2] - offz)
+                    dx = pair_dx(grid, su, off, j, pa, pb)
                     r2 = wp.dot(dx, dx)
                     if r2 <= fp.ks2 and r2 >= 1.0e-18:
                         r = wp.sqrt(r2)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from solver.neighbours import CellGrid, CellSort, Grid, cell_of, stencil_unit, unit_ox
+from solver.neighbours import CellGrid, CellSort, Grid, cell_of, stencil_unit, unit_offset, unit_ox
 from solver.passes import prepare_interaction
 from solver.physics.eos import Tait
 from solver.state import CI_NP, CI_NPB, CI_SIZE, TYPE_FIXED, TYPE_FLUID, ParticleState, make_code
@@ -37,11 +37,9 @@ def _count_kernel(cell_div: int, rows: bool, cull: bool):
                                   wp.vec3(pa[0], pa[1], pa[2]), ks2)
                 for j in range(su[0], su[1]):
                     pb = posl[j]
-                    ox = su[2]
+                    off = unit_offset(grid, su)
                     if wp.static(rows):
-                        ox = wp.static(ox_fn)(su, j)
-                    off = wp.vec3(float(ox) * grid.scell[0], float(su[7]) * grid.scell[1],
-                                  float(su[8]) * grid.scell[2])
+                        off = wp.vec3(float(wp.static(ox_fn)(su, j)) * grid.scell[0], off[1], off[2])
                     dx = wp.vec3(pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]) - off
                     r2 = wp.dot(dx, dx)
                     if r2 <= ks2 and r2 >= 1.0e-18:
