@@ -54,6 +54,12 @@ class ForceTuning:
         search_div: cells per 2h of the neighbour-search grid: 2 (cells of h), 1 (cells of 2h) or 0 (as CellMode).
             The neighbour set is the same; only the candidates visited change. CellMode keeps its own meaning
             (MovLimit = 0.9 Scell). A periodic axis too short for cells of h falls back to cells of 2h.
+        compact: hit-buffer capacity of the fluid loop (0: off). A fluid particle first scans a unit's candidates
+            and writes the indices of those within 2h to a per-thread buffer of this many entries, then runs the
+            pair terms over the buffer. On a GPU the 32 threads of a warp test different candidates, and without
+            the buffer the whole warp executes the pair terms whenever one thread has a neighbour (about a quarter
+            of the candidates are neighbours, 257 of 1,000 with cells of h); with it every thread of the warp works
+            on a neighbour. Pairs and their order are unchanged (bit-identical).
 
     The defaults are the fastest combination measured (docs/PERFORMANCE.md, SPHERIC Test 2 on an H100).
     """
@@ -63,12 +69,15 @@ class ForceTuning:
     min_blocks: int = 4
     search_div: int = 2
     cull: bool = False
+    compact: int = 0
 
     def __post_init__(self) -> None:
         if self.loop not in ("cells", "rows"):
             raise ValueError(f"force tuning loop {self.loop!r}: expected 'cells' or 'rows'")
         if self.search_div not in (0, 1, 2):
             raise ValueError(f"force tuning search_div {self.search_div}: expected 0, 1 or 2")
+        if not 0 <= self.compact <= 64:
+            raise ValueError(f"force tuning compact {self.compact}: expected 0 (off) to 64 buffer entries")
 
     @classmethod
     def parse(cls, text: str) -> "ForceTuning":
@@ -81,10 +90,11 @@ class ForceTuning:
                 kw[key] = val
             elif key in ("fast_math", "cull"):
                 kw[key] = val.lower() in ("1", "true", "yes", "on")
-            elif key in ("min_blocks", "search_div"):
+            elif key in ("min_blocks", "search_div", "compact"):
                 kw[key] = int(val)
             else:
-                raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div or cull")
+                raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div, cull "
+                                 "or compact")
         return cls(**kw)
 
 
@@ -129,6 +139,8 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     rows = tuning.loop == "rows"
     rows_i = int(rows)
     cull_i = int(tuning.cull)
+    ncap = int(tuning.compact)
+    HitBuf = wp.types.vector(length=max(ncap, 1), dtype=wp.int32)
     kernel_options = {"module": "unique", "enable_backward": False}
     if tuning.fast_math:
         kernel_options["module_options"] = {"fast_math": True}
@@ -213,6 +225,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 shift[i] = wp.vec4(0.0)
             return
 
+        orhoa = 1.0 / rhoa
         ace = wp.vec3(0.0)
         ddt_sum = float(0.0)
         ddt_cancel = int(0)
@@ -221,6 +234,8 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         sh_cancel = int(0)
         g6 = vec6()
         taua = vec6()
+        if wp.static(ncap > 0):
+            hits = HitBuf()
         if wp.static(sps):
             taua = tau[i]
         for side in range(2):
@@ -235,52 +250,80 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2)
                 off = unit_offset(grid, su)
-                for j in range(su[0], su[1]):
-                    pb = posl[j]
-                    dx = pair_dx(grid, su, off, j, pa, pb)
-                    r2 = wp.dot(dx, dx)
-                    if r2 <= fp.ks2 and r2 >= 1.0e-18:
-                        r = wp.sqrt(r2)
-                        fac = wp.static(fac_fn)(r, kp)
-                        fr = fac * dx
-                        vb4 = velrho[j]
-                        rhob = vb4[3]
-                        pressb = pb[3]
-                        dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
-                        volb = massb / rhob
-                        # continuity, rho_a V_b form (sph-core.md 3.1)
-                        arho += massb * wp.dot(dvel, fr) * (rhoa / rhob)
-                        vdt = wp.max(vdt, wp.dot(dvel, dx) / (r2 + fp.eta2))
-                        # pressure term (+ tensile correction with the cubic kernel)
-                        p1 = (pressa + pressb) / (rhoa * rhob)
-                        if wp.static(tensile):
-                            p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
-                        ace = ace - (massb * p1) * fr
-                        ace = ace + wp.static(visc_fn)(dx, r2, dvel, fac, rhoa, rhob, massb, viscof, vp)
-                        if wp.static(sps):
-                            g6 = g6 + wp.static(strain_fn)(dvel, fr, volb)
-                            tpair = taua
-                            if not wall:
-                                tpair = taua + tau[j]
-                            ace = ace + wp.static(stress_fn)(tpair, fr, massb)
-                        if wp.static(ddt_on):
-                            if wall:
-                                if wp.static(ddt_wall_cancel):
-                                    ddt_cancel = 1
-                                if wp.static(ddt_wall_include):
-                                    ddt_sum += wp.static(ddt_fn)(dx[2], r2, fac, rhoa, rhob, volb, dp)
-                            else:
-                                ddt_sum += wp.static(ddt_fn)(dx[2], r2, fac, rhoa, rhob, volb, dp)
-                        if wp.static(sh_on):
-                            if wall:
-                                if wp.static(sh_wall_cancel):
-                                    sh_cancel = 1
-                                if wp.static(sh_wall_include):
+                j0 = su[0]
+                while j0 < su[1]:
+                    # one batch of the unit's candidates: all of them, or (compact) the next hits of the scan
+                    nbatch = su[1] - j0
+                    if wp.static(ncap > 0):
+                        nbatch = int(0)
+                        jc = j0
+                        while jc < su[1] and nbatch < wp.static(ncap):
+                            pc = posl[jc]
+                            dxc = pair_dx(grid, su, off, jc, pa, pc)
+                            r2c = wp.dot(dxc, dxc)
+                            if r2c <= fp.ks2 and r2c >= 1.0e-18:
+                                hits[nbatch] = jc
+                                nbatch += 1
+                            jc += 1
+                        j0 = jc
+                    else:
+                        j0 = su[1]
+                    jstart = j0 - nbatch
+                    for m in range(nbatch):
+                        j = jstart + m
+                        if wp.static(ncap > 0):
+                            j = hits[m]
+                        pb = posl[j]
+                        dx = pair_dx(grid, su, off, j, pa, pb)
+                        r2 = wp.dot(dx, dx)
+                        if r2 <= fp.ks2 and r2 >= 1.0e-18:
+                            r = wp.sqrt(r2)
+                            fac = wp.static(fac_fn)(r, kp)
+                            fr = fac * dx
+                            vb4 = velrho[j]
+                            rhob = vb4[3]
+                            pressb = pb[3]
+                            dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
+                            # the pair's two reciprocals, shared by every term below: a division is a
+                            # special-function op on the GPU, and the terms would otherwise divide seven times
+                            orhob = 1.0 / rhob
+                            ore2 = 1.0 / (r2 + fp.eta2)
+                            volb = massb * orhob
+                            dot = wp.dot(dvel, dx)
+                            # continuity, rho_a V_b form (sph-core.md 3.1): m_b (v_ab . F r_ab) rho_a / rho_b
+                            arho += volb * (dot * fac) * rhoa
+                            vdt = wp.max(vdt, dot * ore2)
+                            # pressure term (+ tensile correction with the cubic kernel)
+                            p1 = (pressa + pressb) * (orhoa * orhob)
+                            if wp.static(tensile):
+                                p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
+                            ace = ace - (massb * p1) * fr
+                            ace = ace + wp.static(visc_fn)(dx, r2, ore2, dot, dvel, fac, rhoa, rhob, massb,
+                                                           viscof, vp)
+                            if wp.static(sps):
+                                g6 = g6 + wp.static(strain_fn)(dvel, fr, volb)
+                                tpair = taua
+                                if not wall:
+                                    tpair = taua + tau[j]
+                                ace = ace + wp.static(stress_fn)(tpair, fr, massb)
+                            if wp.static(ddt_on):
+                                if wall:
+                                    if wp.static(ddt_wall_cancel):
+                                        ddt_cancel = 1
+                                    if wp.static(ddt_wall_include):
+                                        ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, fac, rhoa, rhob, volb, dp)
+                                else:
+                                    ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, fac, rhoa, rhob, volb, dp)
+                            if wp.static(sh_on):
+                                if wall:
+                                    if wp.static(sh_wall_cancel):
+                                        sh_cancel = 1
+                                    if wp.static(sh_wall_include):
+                                        gradc = gradc + volb * fr
+                                        divr -= volb * wp.dot(dx, fr)
+                                else:
                                     gradc = gradc + volb * fr
                                     divr -= volb * wp.dot(dx, fr)
-                            else:
-                                gradc = gradc + volb * fr
-                                divr -= volb * wp.dot(dx, fr)
         if wp.static(two_d):
             ace = wp.vec3(ace[0], 0.0, ace[2])
         if wp.static(ddt_on):

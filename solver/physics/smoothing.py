@@ -14,9 +14,11 @@ import warp as wp
 
 @wp.struct
 class WendlandParams:
-    """Wendland C2 constants: h [m], awen (aD) and bwen (bD = -5 aD / h^2), DualSPHysics's truncated literals."""
+    """Wendland C2 constants: h [m], half_ih = 1/(2h) (the pair loop multiplies, a division per pair costs a
+    special-function op on the GPU), awen (aD) and bwen (bD = -5 aD / h^2), DualSPHysics's truncated literals."""
 
     h: float
+    half_ih: float
     awen: float
     bwen: float
 
@@ -33,7 +35,7 @@ def wendland_w(r: float, p: WendlandParams) -> float:
 @wp.func
 def wendland_fac(r: float, p: WendlandParams) -> float:
     """F = bD (1 - q/2)^3 (finite at r = 0, so a self-pair is safe but contributes r_ab = 0)."""
-    wq = 1.0 - 0.5 * r / p.h
+    wq = 1.0 - r * p.half_ih
     return p.bwen * wq * wq * wq
 
 
@@ -59,6 +61,7 @@ class Wendland:
     def fill(p: WendlandParams, h: float, dim: int) -> None:
         """Fill the truncated DualSPHysics constants (0.557/h^2, -2.7852/h^4 in 2D; 0.41778/h^3, -2.08891/h^5)."""
         p.h = float(h)
+        p.half_ih = float(0.5 / h)
         if dim == 2:
             p.awen = float(0.557 / (h * h))
             p.bwen = float(-2.7852 / (h**4))

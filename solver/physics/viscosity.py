@@ -2,9 +2,10 @@
 
 Every class has the same static members so the force pass can call any of them through ``wp.static``:
 
-* ``pair(dx, r2, dvel, fac, rhoa, rhob, massb, visco, p) -> vec3``: viscous acceleration of a from neighbour b
-  (``dvel = v_a - v_b``, ``fac`` = F(r), ``visco`` = Visco or Visco*ViscoBoundFactor chosen by the caller).
-  Never called for a self-pair (the caller rejects r^2 < 1e-18).
+* ``pair(dx, r2, ore2, dot, dvel, fac, rhoa, rhob, massb, visco, p) -> vec3``: viscous acceleration of a from
+  neighbour b (``dvel = v_a - v_b``, ``dot = dvel . dx``, ``ore2 = 1/(r^2 + eta2)``, both shared with the other
+  pair terms so that the pass divides once; ``fac`` = F(r), ``visco`` = Visco or Visco*ViscoBoundFactor chosen by
+  the caller). Never called for a self-pair (the caller rejects r^2 < 1e-18).
 * ``has_sps``: whether the SPS strain/stress members are used (``strain_pair``, ``tau``, ``stress_pair``).
 """
 
@@ -30,23 +31,22 @@ class ViscoParams:
 
 
 @wp.func
-def artificial_pair(dx: wp.vec3, r2: float, dvel: wp.vec3, fac: float, rhoa: float, rhob: float, massb: float,
-                    visco: float, p: ViscoParams) -> wp.vec3:
+def artificial_pair(dx: wp.vec3, r2: float, ore2: float, dot: float, dvel: wp.vec3, fac: float, rhoa: float,
+                    rhob: float, massb: float, visco: float, p: ViscoParams) -> wp.vec3:
     """Monaghan (1992): only for approaching pairs, Pi = -alpha c0 mu / rhobar, mu = h v.r/(r^2+eta2)."""
-    dot = wp.dot(dvel, dx)
     if dot < 0.0:
-        amubar = p.h * dot / (r2 + p.eta2)
-        robar = 0.5 * (rhoa + rhob)
-        pi_visc = (-visco * p.cs0 * amubar / robar) * massb
+        amubar = p.h * dot * ore2
+        # 1/rhobar = 2/(rho_a + rho_b)
+        pi_visc = (-visco * p.cs0 * amubar * 2.0 / (rhoa + rhob)) * massb
         return -pi_visc * fac * dx
     return wp.vec3(0.0)
 
 
 @wp.func
-def laminar_pair(dx: wp.vec3, r2: float, dvel: wp.vec3, fac: float, rhoa: float, rhob: float, massb: float,
-                 visco: float, p: ViscoParams) -> wp.vec3:
+def laminar_pair(dx: wp.vec3, r2: float, ore2: float, dot: float, dvel: wp.vec3, fac: float, rhoa: float,
+                 rhob: float, massb: float, visco: float, p: ViscoParams) -> wp.vec3:
     """Lo & Shao (2002): m_b 4 nu (r.gradW) / ((rho_a + rho_b)(r^2 + eta2)) v_ab, every pair."""
-    temp = massb * 4.0 * visco * fac * r2 / ((rhoa + rhob) * (r2 + p.eta2))
+    temp = massb * 4.0 * visco * fac * r2 * ore2 / (rhoa + rhob)
     return temp * dvel
 
 
