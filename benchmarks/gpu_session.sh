@@ -9,7 +9,10 @@
 #   base:DP:N             the same with the solver of an older commit unpacked in scratch_dev/base (A/B, same card)
 #   ncu:DP[:MODE[:TUNE]]       Nsight Compute on one force-pass launch of SPHERIC Test 2 at dp DP (speed of light,
 #                         occupancy, launch stats, memory workload), after the spheric stage generated the case
+#   sass                  SASS (cuobjdump) of the newest force-pass module in Warp's kernel cache: run it right after
+#                         the spheric stage whose kernel it should show
 #   pump:DP:TMAX          examples/pump_station_outlet at dp DP to TMAX s on the GPU, then flowtool/velplanes/analyse
+# SPHERIC_ARGS adds options to the spheric runs (e.g. "--warmup 5 --split-steps 10 --reps 3" for a very large case).
 # Every stage's log and JSON go to $RES (default /tmp/res); `pack` tars $RES into $OUT/results_<N>.tgz.
 set -u
 export PYTHONPATH=$PWD:${PYTHONPATH:-} PYTHONUNBUFFERED=1 WARPSPH_REFERENCE=$PWD/.devref
@@ -47,15 +50,15 @@ PY
       case "${mode:-}" in half) extra="--cellmode half" ;; full) extra="--cellmode full" ;; esac
       [ -n "${tune:-}" ] && extra="$extra --tune $tune"
       if [ ! -f "$work/out/SphericTest2.bi4" ]; then
-        python3 benchmarks/spheric_test2.py --dp "$dp" --steps 1 --warmup 1 --workdir "$work" \
+        python3 benchmarks/spheric_test2.py --dp "$dp" --generate-only --workdir "$work" \
           --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml --json /dev/null > "$RES/log_gencase_$dp.txt" 2>&1 \
           || { echo "gencase at dp $dp failed"; tail -5 "$RES/log_gencase_$dp.txt"; continue; }
       fi
       if [ "$kind" = base ]; then
         (cd scratch_dev/base && PYTHONPATH=$PWD:${PYTHONPATH#$ROOT:} timeout ${SPHERIC_TIMEOUT:-150} python3 benchmarks/spheric_test2.py \
-          --dp "$dp" $steps --case "$work/out/SphericTest2" --json "$RES/$tag.json" > "$RES/log_$tag.txt" 2>&1)
+          --dp "$dp" $steps ${SPHERIC_ARGS:-} --case "$work/out/SphericTest2" --json "$RES/$tag.json" > "$RES/log_$tag.txt" 2>&1)
       else
-        timeout ${SPHERIC_TIMEOUT:-150} python3 benchmarks/spheric_test2.py --dp "$dp" $steps $extra --case "$work/out/SphericTest2" \
+        timeout ${SPHERIC_TIMEOUT:-150} python3 benchmarks/spheric_test2.py --dp "$dp" $steps $extra ${SPHERIC_ARGS:-} --case "$work/out/SphericTest2" \
           --json "$RES/$tag.json" > "$RES/log_$tag.txt" 2>&1
       fi
       python3 - "$RES/$tag.json" <<'PY' || tail -4 "$RES/log_$tag.txt"
@@ -77,6 +80,14 @@ PY
         python3 benchmarks/spheric_test2.py --dp "$dp" --steps 2 --warmup 12 $extra --case /tmp/sph_$dp/out/SphericTest2 \
         --json /dev/null > "$RES/log_$tag.txt" 2>&1
       grep -E "Registers Per|Achieved Occupancy|Theoretical Occupancy|Duration|Memory Throughput|Compute \(SM\) Throughput|L1/TEX Hit|L2 Hit|Block Limit Registers|Issue Slots Busy|Warp Cycles Per Issued|Stall" "$RES/log_$tag.txt" | head -24 ;;
+    sass)
+      CUOBJ=$(command -v cuobjdump || ls /usr/local/cuda*/bin/cuobjdump 2>/dev/null | head -1)
+      d=$(ls -td "$HOME"/.cache/warp/*/wp_force_pass__locals__compute_forces_* 2>/dev/null | head -1)
+      ls -l "$d" > "$RES/sass_files.txt" 2>&1
+      [ -z "$CUOBJ" ] && { echo "cuobjdump not found"; continue; }
+      for f in "$d"/*.cubin; do [ -f "$f" ] && "$CUOBJ" -sass "$f" > "$RES/sass_$(basename "$d").txt" 2>&1; done
+      cp "$d"/*.cu "$RES/" 2>/dev/null
+      wc -l "$RES"/sass_*.txt 2>/dev/null | tail -2 ;;
     pump:*)
       IFS=: read -r _ dp tmax <<< "$stage"
       d=/tmp/pump_$dp; rm -rf "$d"; cp -r examples/pump_station_outlet "$d"; rm -rf "$d/geometry"

@@ -80,7 +80,7 @@ def _time_parts(sim, device: str, reps: int) -> dict[str, float]:
 
 
 def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps: int = 200,
-            overrides: dict[str, str] | None = None, tuning=None) -> dict:
+            overrides: dict[str, str] | None = None, tuning=None, reps: int = 20) -> dict:
     """Run the case and time it; ``steps`` None runs the whole TimeMax; ``overrides`` are solver options
     (e.g. ``{"CellMode": "half"}``) as the command line would give them; ``tuning`` a ForceTuning."""
     import numpy as np
@@ -120,7 +120,7 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
     # ms/step above is measured without it)
     timing = None
     resumable = getattr(sim, "stop_reason", None) in (None, "TimeMax")
-    if device.startswith("cuda") and resumable:
+    if device.startswith("cuda") and resumable and split_steps > 0:
         wp.timing_begin(cuda_filter=wp.TIMING_KERNEL | wp.TIMING_MEMCPY | wp.TIMING_MEMSET)
         for _ in range(split_steps):
             sim.step()
@@ -132,7 +132,7 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
         split[key] = split.get(key, 0.0) + float(getattr(r, "elapsed", 0.0))
     total_ms = sum(split.values()) or 1.0
     ms = 1000.0 * wall / max(done, 1)
-    pieces = _time_parts(sim, device, 20) if resumable else {}
+    pieces = _time_parts(sim, device, reps) if resumable and reps > 0 else {}
     if pieces:
         pieces["rest_of_step"] = ms - sum(pieces.values())
     dt_mean = t_sim / max(done, 1)
@@ -167,7 +167,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tune", default="", help="force-pass tuning, e.g. loop=rows,fast_math=1,min_blocks=4")
     ap.add_argument("--workdir", default=None, help="generate the case here and keep it (reuse with --case)")
     ap.add_argument("--json", default=None, help="write the result here (default: stdout)")
+    ap.add_argument("--generate-only", action="store_true", help="only generate the case (with --workdir)")
+    ap.add_argument("--split-steps", type=int, default=200, help="steps of the per-kernel time split (0: none)")
+    ap.add_argument("--reps", type=int, default=20, help="repetitions of each piece timed alone (0: none)")
     a = ap.parse_args(argv)
+    if a.generate_only:
+        if not a.workdir:
+            ap.error("--generate-only needs --workdir")
+        Path(a.workdir).mkdir(parents=True, exist_ok=True)
+        print(generate(a.dp, Path(a.workdir), _find_template(a.template)))
+        return 0
     overrides = {"CellMode": a.cellmode} if a.cellmode else {}
     from solver.passes import ForceTuning
 
@@ -176,7 +185,8 @@ def main(argv: list[str] | None = None) -> int:
         work = Path(a.workdir) if a.workdir else Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
         case = Path(a.case) if a.case else generate(a.dp, work, _find_template(a.template))
-        res = measure(case, a.device, None if a.full else a.steps, a.warmup, overrides=overrides, tuning=tuning)
+        res = measure(case, a.device, None if a.full else a.steps, a.warmup, split_steps=a.split_steps,
+                      overrides=overrides, tuning=tuning, reps=a.reps)
     res["dp"] = a.dp
     res["tune"] = a.tune
     pub = PUBLISHED.get(a.dp)

@@ -257,6 +257,31 @@ def unit_ox_half(su: StencilUnit, j: int) -> int:
             + wp.where(j >= su[6], 1, 0))
 
 
+@wp.func
+def unit_first_split(su: StencilUnit, rows: int) -> int:
+    """First particle index of a unit past its first cell: where a row unit's x offset first changes (a cell unit:
+    its end, the offset never changes)."""
+    if rows != 0:
+        return su[3]
+    return su[1]
+
+
+@wp.func
+def unit_next_split(su: StencilUnit, j: int) -> int:
+    """First cell boundary of a row unit after particle j (the unit's end past its last cell): the passes recompute
+    the x offset only there instead of at every particle (the boundaries are ascending)."""
+    n = su[1]
+    if su[6] > j:
+        n = su[6]
+    if su[5] > j:
+        n = su[5]
+    if su[4] > j:
+        n = su[4]
+    if su[3] > j:
+        n = su[3]
+    return n
+
+
 def unit_ox(cell_div: int):
     """The x-offset function of a row unit for a cell division (``wp.static`` it into a pass)."""
     return unit_ox_half if cell_div == 2 else unit_ox_full

@@ -17,7 +17,8 @@ import warp as wp
 
 from formats.errors import ConfigError
 
-from .neighbours import Grid, StencilUnit, cell_corner, cell_of, stencil_unit, unit_offset, unit_ox
+from .neighbours import (Grid, cell_corner, cell_of, stencil_unit, unit_first_split, unit_next_split, unit_offset,
+                         unit_ox)
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
 from .physics.shifting import ShiftParams, shift_displacement
@@ -54,12 +55,6 @@ class ForceTuning:
         search_div: cells per 2h of the neighbour-search grid: 2 (cells of h), 1 (cells of 2h) or 0 (as CellMode).
             The neighbour set is the same; only the candidates visited change. CellMode keeps its own meaning
             (MovLimit = 0.9 Scell). A periodic axis too short for cells of h falls back to cells of 2h.
-        compact: hit-buffer capacity of the fluid loop (0: off). A fluid particle first scans a unit's candidates
-            and writes the indices of those within 2h to a per-thread buffer of this many entries, then runs the
-            pair terms over the buffer. On a GPU the 32 threads of a warp test different candidates, and without
-            the buffer the whole warp executes the pair terms whenever one thread has a neighbour (about a quarter
-            of the candidates are neighbours, 257 of 1,000 with cells of h); with it every thread of the warp works
-            on a neighbour. Pairs and their order are unchanged (bit-identical).
 
     The defaults are the fastest combination measured (docs/PERFORMANCE.md, SPHERIC Test 2 on an H100).
     """
@@ -68,16 +63,13 @@ class ForceTuning:
     fast_math: bool = True
     min_blocks: int = 4
     search_div: int = 2
-    cull: bool = False
-    compact: int = 0
+    cull: bool = True
 
     def __post_init__(self) -> None:
         if self.loop not in ("cells", "rows"):
             raise ValueError(f"force tuning loop {self.loop!r}: expected 'cells' or 'rows'")
         if self.search_div not in (0, 1, 2):
             raise ValueError(f"force tuning search_div {self.search_div}: expected 0, 1 or 2")
-        if not 0 <= self.compact <= 64:
-            raise ValueError(f"force tuning compact {self.compact}: expected 0 (off) to 64 buffer entries")
 
     @classmethod
     def parse(cls, text: str) -> "ForceTuning":
@@ -90,11 +82,10 @@ class ForceTuning:
                 kw[key] = val
             elif key in ("fast_math", "cull"):
                 kw[key] = val.lower() in ("1", "true", "yes", "on")
-            elif key in ("min_blocks", "search_div", "compact"):
+            elif key in ("min_blocks", "search_div"):
                 kw[key] = int(val)
             else:
-                raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div, cull "
-                                 "or compact")
+                raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div or cull")
         return cls(**kw)
 
 
@@ -139,8 +130,6 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     rows = tuning.loop == "rows"
     rows_i = int(rows)
     cull_i = int(tuning.cull)
-    ncap = int(tuning.compact)
-    HitBuf = wp.types.vector(length=max(ncap, 1), dtype=wp.int32)
     kernel_options = {"module": "unique", "enable_backward": False}
     if tuning.fast_math:
         kernel_options["module_options"] = {"fast_math": True}
@@ -148,14 +137,6 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         kernel_options["launch_bounds"] = (256, int(tuning.min_blocks))
     if key in _FORCE_PASSES:
         return _FORCE_PASSES[key]
-
-    @wp.func
-    def pair_dx(grid: Grid, su: StencilUnit, off: wp.vec3, j: int, pa: wp.vec4, pb: wp.vec4) -> wp.vec3:
-        """a - b [m] of unit particle j from the cell-local positions (row units: x offset per particle)."""
-        offx = off[0]
-        if wp.static(rows):
-            offx = float(wp.static(ox_fn)(su, j)) * grid.scell[0]
-        return wp.vec3(pa[0] - pb[0] - offx, pa[1] - pb[1] - off[1], pa[2] - pb[2] - off[2])
 
     wall_ddt = ddt.wall_rule(boundary.wall_kind)
     ddt_on = bool(ddt.enabled)
@@ -206,9 +187,16 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2)
                 off = unit_offset(grid, su)
+                # a's position in the frame of the unit's (first) cell: the pair offset is pu - pb
+                pu = pl - off
+                nextb = unit_first_split(su, wp.static(rows_i))
                 for j in range(su[0], su[1]):
+                    if j >= nextb:
+                        # a row unit's next cell (empty cells are passed at once)
+                        pu = wp.vec3(pl[0] - float(wp.static(ox_fn)(su, j)) * grid.scell[0], pu[1], pu[2])
+                        nextb = unit_next_split(su, j)
                     pb = posl[j]
-                    dx = pair_dx(grid, su, off, j, pa, pb)
+                    dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
                     r2 = wp.dot(dx, dx)
                     if r2 <= fp.ks2 and r2 >= 1.0e-18:
                         fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
@@ -234,8 +222,6 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         sh_cancel = int(0)
         g6 = vec6()
         taua = vec6()
-        if wp.static(ncap > 0):
-            hits = HitBuf()
         if wp.static(sps):
             taua = tau[i]
         for side in range(2):
@@ -250,80 +236,65 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2)
                 off = unit_offset(grid, su)
-                j0 = su[0]
-                while j0 < su[1]:
-                    # one batch of the unit's candidates: all of them, or (compact) the next hits of the scan
-                    nbatch = su[1] - j0
-                    if wp.static(ncap > 0):
-                        nbatch = int(0)
-                        jc = j0
-                        while jc < su[1] and nbatch < wp.static(ncap):
-                            pc = posl[jc]
-                            dxc = pair_dx(grid, su, off, jc, pa, pc)
-                            r2c = wp.dot(dxc, dxc)
-                            if r2c <= fp.ks2 and r2c >= 1.0e-18:
-                                hits[nbatch] = jc
-                                nbatch += 1
-                            jc += 1
-                        j0 = jc
-                    else:
-                        j0 = su[1]
-                    jstart = j0 - nbatch
-                    for m in range(nbatch):
-                        j = jstart + m
-                        if wp.static(ncap > 0):
-                            j = hits[m]
-                        pb = posl[j]
-                        dx = pair_dx(grid, su, off, j, pa, pb)
-                        r2 = wp.dot(dx, dx)
-                        if r2 <= fp.ks2 and r2 >= 1.0e-18:
-                            r = wp.sqrt(r2)
-                            fac = wp.static(fac_fn)(r, kp)
-                            fr = fac * dx
-                            vb4 = velrho[j]
-                            rhob = vb4[3]
-                            pressb = pb[3]
-                            dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
-                            # the pair's two reciprocals, shared by every term below: a division is a
-                            # special-function op on the GPU, and the terms would otherwise divide seven times
-                            orhob = 1.0 / rhob
-                            ore2 = 1.0 / (r2 + fp.eta2)
-                            volb = massb * orhob
-                            dot = wp.dot(dvel, dx)
-                            # continuity, rho_a V_b form (sph-core.md 3.1): m_b (v_ab . F r_ab) rho_a / rho_b
-                            arho += volb * (dot * fac) * rhoa
-                            vdt = wp.max(vdt, dot * ore2)
-                            # pressure term (+ tensile correction with the cubic kernel)
-                            p1 = (pressa + pressb) * (orhoa * orhob)
-                            if wp.static(tensile):
-                                p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
-                            ace = ace - (massb * p1) * fr
-                            ace = ace + wp.static(visc_fn)(dx, r2, ore2, dot, dvel, fac, rhoa, rhob, massb,
-                                                           viscof, vp)
-                            if wp.static(sps):
-                                g6 = g6 + wp.static(strain_fn)(dvel, fr, volb)
-                                tpair = taua
-                                if not wall:
-                                    tpair = taua + tau[j]
-                                ace = ace + wp.static(stress_fn)(tpair, fr, massb)
-                            if wp.static(ddt_on):
-                                if wall:
-                                    if wp.static(ddt_wall_cancel):
-                                        ddt_cancel = 1
-                                    if wp.static(ddt_wall_include):
-                                        ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, fac, rhoa, rhob, volb, dp)
-                                else:
+                # a's position in the frame of the unit's (first) cell: the pair offset is pu - pb
+                pu = pl - off
+                nextb = unit_first_split(su, wp.static(rows_i))
+                for j in range(su[0], su[1]):
+                    if j >= nextb:
+                        # a row unit's next cell (empty cells are passed at once)
+                        pu = wp.vec3(pl[0] - float(wp.static(ox_fn)(su, j)) * grid.scell[0], pu[1], pu[2])
+                        nextb = unit_next_split(su, j)
+                    pb = posl[j]
+                    dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
+                    r2 = wp.dot(dx, dx)
+                    if r2 <= fp.ks2 and r2 >= 1.0e-18:
+                        r = wp.sqrt(r2)
+                        fac = wp.static(fac_fn)(r, kp)
+                        fr = fac * dx
+                        vb4 = velrho[j]
+                        rhob = vb4[3]
+                        pressb = pb[3]
+                        dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
+                        # the pair's two reciprocals, shared by every term below: a division is a
+                        # special-function op on the GPU, and the terms would otherwise divide seven times
+                        orhob = 1.0 / rhob
+                        ore2 = 1.0 / (r2 + fp.eta2)
+                        volb = massb * orhob
+                        dot = wp.dot(dvel, dx)
+                        # continuity, rho_a V_b form (sph-core.md 3.1): m_b (v_ab . F r_ab) rho_a / rho_b
+                        arho += volb * (dot * fac) * rhoa
+                        vdt = wp.max(vdt, dot * ore2)
+                        # pressure term (+ tensile correction with the cubic kernel)
+                        p1 = (pressa + pressb) * (orhoa * orhob)
+                        if wp.static(tensile):
+                            p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
+                        ace = ace - (massb * p1) * fr
+                        ace = ace + wp.static(visc_fn)(dx, r2, ore2, dot, dvel, fac, rhoa, rhob, massb,
+                                                       viscof, vp)
+                        if wp.static(sps):
+                            g6 = g6 + wp.static(strain_fn)(dvel, fr, volb)
+                            tpair = taua
+                            if not wall:
+                                tpair = taua + tau[j]
+                            ace = ace + wp.static(stress_fn)(tpair, fr, massb)
+                        if wp.static(ddt_on):
+                            if wall:
+                                if wp.static(ddt_wall_cancel):
+                                    ddt_cancel = 1
+                                if wp.static(ddt_wall_include):
                                     ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, fac, rhoa, rhob, volb, dp)
-                            if wp.static(sh_on):
-                                if wall:
-                                    if wp.static(sh_wall_cancel):
-                                        sh_cancel = 1
-                                    if wp.static(sh_wall_include):
-                                        gradc = gradc + volb * fr
-                                        divr -= volb * wp.dot(dx, fr)
-                                else:
+                            else:
+                                ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, fac, rhoa, rhob, volb, dp)
+                        if wp.static(sh_on):
+                            if wall:
+                                if wp.static(sh_wall_cancel):
+                                    sh_cancel = 1
+                                if wp.static(sh_wall_include):
                                     gradc = gradc + volb * fr
                                     divr -= volb * wp.dot(dx, fr)
+                            else:
+                                gradc = gradc + volb * fr
+                                divr -= volb * wp.dot(dx, fr)
         if wp.static(two_d):
             ace = wp.vec3(ace[0], 0.0, ace[2])
         if wp.static(ddt_on):

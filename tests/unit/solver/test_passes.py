@@ -53,19 +53,17 @@ def test_wall_particles_only_continuity(device):
 @pytest.mark.parametrize("mode", ["full", "half"])
 @pytest.mark.parametrize("dim", [2, 3])
 def test_row_and_cell_loops_are_bit_identical(device, dim, mode):
-    """The two iterations of ForceTuning, with or without culling, with or without the hit buffer (capacities 1 and
-    4 flush it many times per unit), visit the same neighbours in the same order with the same arithmetic: bit for
-    bit on the CPU; on CUDA the compiler contracts the loop shapes into different FMAs (1e-6 relative)."""
+    """The two iterations of ForceTuning, with or without culling, visit the same neighbours in the same order with
+    the same arithmetic: bit for bit on the CPU; on CUDA the compiler contracts the loop shapes into different FMAs
+    (1e-6 relative)."""
     from solver_cases import tank_case
 
     from solver.passes import ForceTuning
 
     out = []
-    for loop, cull, compact in (("cells", False, 0), ("rows", False, 0), ("cells", True, 0), ("rows", True, 0),
-                                ("rows", False, 16), ("cells", True, 4), ("rows", True, 1)):
+    for loop, cull in (("cells", False), ("rows", False), ("cells", True), ("rows", True)):
         cfg, ini = tank_case(dim=dim, nx=12, nz=8, ny=5, params={"DensityDT": "1", "CellMode": mode})
-        tuning = ForceTuning(loop=loop, search_div=0, cull=cull, compact=compact)
-        sim = Simulation(cfg, ini, device=device, tuning=tuning)
+        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(loop=loop, search_div=0, cull=cull))
         assert sim.cells.cell_div == (2 if mode == "half" else 1)
         sim.interact()
         out.append(sim.state.download("acerho").astype(np.float64))
@@ -78,32 +76,11 @@ def test_row_and_cell_loops_are_bit_identical(device, dim, mode):
                 assert np.abs(out[0][:, k] - other[:, k]).max() <= 1e-6 * max(np.abs(out[0][:, k]).max(), 1e-3)
 
 
-@pytest.mark.parametrize("variant", list(VARIANTS))
-def test_hit_buffer_keeps_every_term(device, variant):
-    """The hit buffer (ForceTuning.compact) changes which thread does what, not the sums: acerho, SPS tau and the
-    shifting sums of every option are bit-identical to the plain loop on the CPU (1e-6 relative on CUDA)."""
-    from solver.passes import ForceTuning
-
-    out = {}
-    for compact in (0, 2):
-        cfg, ini = cloud_case(VARIANTS[variant])
-        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(compact=compact))
-        sim.interact()
-        sim.interact()
-        out[compact] = {f: sim.state.download(f).astype(np.float64) for f in ("acerho", "tau", "shift")
-                        if getattr(sim.state, f, None) is not None}
-    for f, ref in out[0].items():
-        if device == "cpu":
-            assert np.array_equal(ref, out[2][f]), f
-        else:
-            assert np.abs(ref - out[2][f]).max() <= 1e-6 * max(np.abs(ref).max(), 1e-3), f
-
-
 def test_force_tuning_parse():
     from solver.passes import ForceTuning
 
-    assert ForceTuning.parse("loop=cells,fast_math=0,min_blocks=0,search_div=1,cull=1,compact=24") == ForceTuning(
-        "cells", False, 0, 1, True, 24)
+    assert ForceTuning.parse("loop=cells,fast_math=0,min_blocks=0,search_div=1,cull=1") == ForceTuning(
+        "cells", False, 0, 1, True)
     assert ForceTuning.parse("") == ForceTuning()
     with pytest.raises(ValueError, match="expected loop"):
         ForceTuning.parse("unroll=2")
