@@ -25,6 +25,7 @@ from .config import SolverConfig
 from .diagnostics import Excluded
 from .integrators import INTEGRATORS
 from .launch import Launcher, replay
+from .loads import check_contiguous
 from .neighbours import CellGrid, CellSort
 from .passes import (
     ForceParams,
@@ -268,6 +269,7 @@ class Simulation:
 
         self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, config.shifting_option,
                                        config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
+        check_contiguous(st.posl, st.velrho)  # the force pass reads them through solver.loads.load_vec4
         self.use_shift = int(config.shifting_option.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
         dummy6 = wp.zeros(1, dtype=vec6, device=self.device)
