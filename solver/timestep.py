@@ -18,8 +18,9 @@ from .state import CI_EULER, CI_FROZEN, CI_NAN, CI_NDTMIN, CI_NP, CI_NPB, CI_VCO
 # forward-only kernels: no adjoint code (compiles ~4x faster on the CPU backend)
 wp.set_module_options({"enable_backward": False})
 
-#: threads of the grid-stride reduction (enough to fill a GPU, one atomic each)
-REDUCE_THREADS = 8192
+#: threads of the grid-stride reduction, one atomic each: 256 blocks of 256, about two per SM of an H100 (8,192
+#: threads, 32 blocks, took 0.62 ms at 5 M particles: a quarter of the SMs, each thread walking 600 particles)
+REDUCE_THREADS = 65536
 
 
 @wp.struct
