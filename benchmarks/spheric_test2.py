@@ -56,8 +56,9 @@ def generate(dp: float, work: Path, template: Path) -> Path:
 
 def _time_parts(sim, device: str, reps: int) -> dict[str, float]:
     """ms per call of the step's pieces, each timed alone over ``reps`` synchronised repetitions: the interaction,
-    the cell sort (with the pre-interaction pass) and the dt reduction. Repeating them changes no state that matters
-    (the interaction and dt are recomputed from the same state; the sort of a sorted state is the identity)."""
+    the dt reduction, (Verlet) the update and the cell sort (with the pre-interaction pass). Repeating them changes
+    nothing that is measured after them (the interaction and dt are recomputed from the same state; the updates move
+    the particles ``reps`` steps on with the same forces; the state is not used after the timing)."""
     import warp as wp
 
     from solver.state import CF_DT, CI_FROZEN
@@ -65,8 +66,12 @@ def _time_parts(sim, device: str, reps: int) -> dict[str, float]:
     ci, cf = sim._read_ctl()  # a run that reached its end leaves the launches frozen (no-ops)
     ci[CI_FROZEN] = 0
     sim._write_ctl(ci, cf)
-    parts = {"interaction": sim.interact, "sort_and_cells": sim.sort,
-             "dt_reduction": lambda: sim.timestep.compute(sim.state, CF_DT)}
+    # in the step's order: the dt reduction and the update read the interaction's acerho, which the sort's gather
+    # buffers overwrite (solver.state work block), so the sort comes last
+    parts = {"interaction": sim.interact, "dt_reduction": lambda: sim.timestep.compute(sim.state, CF_DT)}
+    if hasattr(sim.integrator, "update"):
+        parts["update"] = sim.integrator.update
+    parts["sort_and_cells"] = sim.sort
     out = {}
     for name, fn in parts.items():
         fn()
@@ -132,6 +137,10 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
         split[key] = split.get(key, 0.0) + float(getattr(r, "elapsed", 0.0))
     total_ms = sum(split.values()) or 1.0
     ms = 1000.0 * wall / max(done, 1)
+    # output: one PART's device -> host copy (the snapshot a PART file is written from), once per TimeOut
+    t0 = time.perf_counter()
+    sim.snapshot()
+    output_ms = 1000.0 * (time.perf_counter() - t0)
     pieces = _time_parts(sim, device, reps) if resumable and reps > 0 else {}
     if pieces:
         pieces["rest_of_step"] = ms - sum(pieces.values())
@@ -148,6 +157,8 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
         "bytes_per_particle": (peak / n) if peak else None,
         "tuning": str(getattr(sim, "tuning", "")),
         "pieces_ms": pieces,
+        "output_ms_per_part": output_ms,
+        "output_ms_per_step": output_ms * nparts[0] / max(done, 1),
         "time_split_steps": split_steps if timing else 0,
         "time_split_ms_per_step": {k: v / split_steps for k, v in sorted(split.items(), key=lambda kv: -kv[1])},
         "time_split_fraction": {k: v / total_ms for k, v in sorted(split.items(), key=lambda kv: -kv[1])},

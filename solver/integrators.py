@@ -280,14 +280,20 @@ class Verlet(Integrator):
     def step(self) -> None:
         """Launch one step (no host synchronisation)."""
         s = self.sim
-        st = s.state
         s.interact()
-        s.timestep.compute(st, CF_DT)
+        s.timestep.compute(s.state, CF_DT)
+        self.update()
+        s.sort()
+
+    def update(self) -> None:
+        """The step's update from the interaction and dt already on the device: shifting, positions, velocities,
+        densities, time (the step's piece between the dt reduction and the sort; benchmarks time it alone)."""
+        s = self.sim
+        st = s.state
         s.shift_displacement()
         s.launcher.launch(verlet_update, st.n, [s.ctl_i, s.ctl_f, self.params, s.cells.grid, st.acerho, s.shift_array,
                                                 s.use_shift, st.code, st.pos, st.velrho, st.velrho_m1])
         self._advance()
-        s.sort()
 
 
 class Symplectic(Integrator):
