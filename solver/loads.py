@@ -27,8 +27,24 @@ def load_vec4(arr: wp.array(dtype=wp.vec4), i: int) -> wp.vec4:
     ...
 
 
+_LOAD_I32 = """
+#if defined(__CUDA_ARCH__)
+    return __ldg(arr.data + i);
+#else
+    return arr.data[i];
+#endif
+"""
+
+
+@wp.func_native(_LOAD_I32)
+def load_i32(arr: wp.array(dtype=wp.int32), i: int) -> int:
+    """``arr[i]`` of a contiguous int32 array, 0 <= i < len(arr) (the cell-begin array: six loads per stencil row)."""
+    ...
+
+
 def check_contiguous(*arrays: wp.array) -> None:
-    """Raise if an array given to :func:`load_vec4` is not a contiguous 1-D array (a programming error)."""
+    """Raise if an array given to :func:`load_vec4` / :func:`load_i32` is not a contiguous 1-D array (a programming
+    error)."""
     for a in arrays:
         if a is not None and (a.ndim != 1 or not a.is_contiguous):
-            raise ValueError(f"load_vec4 needs contiguous 1-D arrays, got shape {a.shape} strides {a.strides}")
+            raise ValueError(f"solver.loads needs contiguous 1-D arrays, got shape {a.shape} strides {a.strides}")

@@ -31,6 +31,7 @@ import warp as wp
 
 from formats.errors import ConfigError
 
+from .loads import load_i32
 from .state import CI_FROZEN, CI_NP, CI_NPB, CI_STOP, DEAD_BIT, INACTIVE_BIT, OUT_MASK, TYPE_FLUID, TYPE_MASK
 
 # forward-only kernels: no adjoint code (compiles ~4x faster on the CPU backend)
@@ -113,30 +114,33 @@ def cell_range(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, ox: 
     if cx < 0 or cy < 0 or cz < 0:
         return wp.vec2i(0, 0)
     k = space + cx + grid.ncx * (cy + grid.ncy * cz)
-    return wp.vec2i(begin[k], begin[k + 1])
+    return wp.vec2i(load_i32(begin, k), load_i32(begin, k + 1))
 
 
 @wp.func
-def stencil_offset(grid: Grid, c: int) -> wp.vec3i:
+def stencil_offset(grid: Grid, c: int, sdiv: int) -> wp.vec3i:
     """Offset (ox, oy, oz) of stencil cell c in [0, nstencil): x fastest (each row's cells are consecutive keys).
 
+    ``sdiv`` is ``grid.sdiv`` given as a compile-time constant by the pass (``wp.static``): the divisions by
+    2 sdiv + 1 then compile to multiplications (a run-time integer division is ~20 GPU instructions, per unit).
     Passes loop ``for c in range(grid.nstencil)`` with a runtime bound on purpose: Warp unrolls constant-range loops
     whose body holds ``wp.static`` calls, which would copy the pair body 9 (2-D) or 27 (3-D) times.
     """
-    w = 2 * grid.sdiv + 1
-    ox = c % w - grid.sdiv
+    w = 2 * sdiv + 1
+    ox = c % w - sdiv
     if grid.dim == 2:
-        return wp.vec3i(ox, 0, c / w - grid.sdiv)
-    return wp.vec3i(ox, (c / w) % w - grid.sdiv, c / (w * w) - grid.sdiv)
+        return wp.vec3i(ox, 0, c / w - sdiv)
+    return wp.vec3i(ox, (c / w) % w - sdiv, c / (w * w) - sdiv)
 
 
 @wp.func
-def row_offset(grid: Grid, r: int) -> wp.vec2i:
-    """(oy, oz) of stencil row r in [0, nrows): y fastest (2-D: oy = 0), the order of the former cell-by-cell loop."""
-    w = 2 * grid.sdiv + 1
+def row_offset(grid: Grid, r: int, sdiv: int) -> wp.vec2i:
+    """(oy, oz) of stencil row r in [0, nrows): y fastest (2-D: oy = 0), the order of the former cell-by-cell loop;
+    ``sdiv`` as in :func:`stencil_offset`."""
+    w = 2 * sdiv + 1
     if grid.dim == 2:
-        return wp.vec2i(0, r - grid.sdiv)
-    return wp.vec2i(r % w - grid.sdiv, r / w - grid.sdiv)
+        return wp.vec2i(0, r - sdiv)
+    return wp.vec2i(r % w - sdiv, r / w - sdiv)
 
 
 @wp.func
@@ -194,40 +198,46 @@ def row_segment(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, oy:
         if xlo > xhi:
             return RowRange()
         oxlo = xlo - cell[0]
-    end = begin[row + xhi + 1]
+    end = load_i32(begin, row + xhi + 1)
     s1 = end
     s2 = end
     s3 = end
     s4 = end
     if xlo + 1 <= xhi:
-        s1 = begin[row + xlo + 1]
+        s1 = load_i32(begin, row + xlo + 1)
     if xlo + 2 <= xhi:
-        s2 = begin[row + xlo + 2]
+        s2 = load_i32(begin, row + xlo + 2)
     if xlo + 3 <= xhi:
-        s3 = begin[row + xlo + 3]
+        s3 = load_i32(begin, row + xlo + 3)
     if xlo + 4 <= xhi:
-        s4 = begin[row + xlo + 4]
-    return RowRange(begin[row + xlo], end, oxlo, s1, s2, s3, s4, 0)
+        s4 = load_i32(begin, row + xlo + 4)
+    return RowRange(load_i32(begin, row + xlo), end, oxlo, s1, s2, s3, s4, 0)
 
 
 @wp.func
 def stencil_unit(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, u: int, space: int,
-                 rows: int, cull: int, pl: wp.vec3, ks2: float) -> StencilUnit:
+                 rows: int, cull: int, pl: wp.vec3, ks2: float, sdiv: int) -> StencilUnit:
     """Unit u of the neighbour loop around ``cell`` in key space ``space``: stencil cell u (``rows`` 0; u < nstencil)
     or segment u of the row-by-row iteration (``rows`` 1; u < nrows * nseg). A cell unit has no splits (its x offset
     is ``unit[2]`` for every particle); a row unit's x offset comes from :func:`unit_ox_full` / :func:`unit_ox_half`.
+    ``rows``, ``cull`` and ``sdiv`` (= ``grid.sdiv``) are compile-time constants of the pass (``wp.static``).
 
     ``cull`` 1 skips what cannot hold a neighbour of the particle at cell-local ``pl`` within sqrt(ks2): cells (and
     the ends of rows) farther than the reach, from the cell bounds, before any begin[] load (:func:`row_window`).
     """
     if rows != 0:
-        oyz = row_offset(grid, u / grid.nseg)
-        window = wp.vec2i(-grid.sdiv, grid.sdiv)
+        r = u
+        seg = int(0)
+        if grid.nseg != 1:  # a periodic x axis: one segment per wrapped cell
+            r = u / grid.nseg
+            seg = u % grid.nseg
+        oyz = row_offset(grid, r, sdiv)
+        window = wp.vec2i(-sdiv, sdiv)
         if cull != 0:
             window = row_window(grid, pl, ks2, oyz[0], oyz[1])
-        rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, u % grid.nseg, window)
+        rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, seg, window)
         return StencilUnit(rr[0], rr[1], rr[2], rr[3], rr[4], rr[5], rr[6], oyz[0], oyz[1], 0)
-    o = stencil_offset(grid, u)
+    o = stencil_offset(grid, u, sdiv)
     if cull != 0:
         d = wp.vec3(_slab_gap(pl[0], o[0], grid.scell[0]), _slab_gap(pl[1], o[1], grid.scell[1]),
                     _slab_gap(pl[2], o[2], grid.scell[2]))

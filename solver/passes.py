@@ -131,6 +131,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     rows = tuning.loop == "rows"
     rows_i = int(rows)
     cull_i = int(tuning.cull)
+    sdiv = int(cell_div)  # the grid's sdiv, a compile-time constant of the pass
     kernel_options = {"module": "unique", "enable_backward": False}
     if tuning.fast_math:
         kernel_options["module_options"] = {"fast_math": True}
@@ -186,7 +187,8 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         if i < npb:
             # wall particle: continuity over fluid neighbours only, m_b = m_f (sph-core.md 3.1)
             for u in range(nunits):
-                su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2)
+                su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2,
+                                  wp.static(sdiv))
                 off = unit_offset(grid, su)
                 # a's position in the frame of the unit's (first) cell: the pair offset is pu - pb
                 pu = pl - off
@@ -236,7 +238,8 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 massb = fp.massb
                 viscof = vp.visco_bound
             for u in range(nunits):
-                su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2)
+                su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2,
+                                  wp.static(sdiv))
                 off = unit_offset(grid, su)
                 # a's position in the frame of the unit's (first) cell: the pair offset is pu - pb
                 pu = pl - off

@@ -269,7 +269,6 @@ class Simulation:
 
         self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, config.shifting_option,
                                        config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
-        check_contiguous(st.posl, st.velrho)  # the force pass reads them through solver.loads.load_vec4
         self.use_shift = int(config.shifting_option.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
         dummy6 = wp.zeros(1, dtype=vec6, device=self.device)
@@ -284,6 +283,7 @@ class Simulation:
         self.neighbours = CellSort(st, self.cells, self.ctl_i,
                                    diagnostics.min_fluid_count(config.min_fluid_stop, self.nfluid_initial),
                                    self.launcher)
+        check_contiguous(st.posl, st.velrho, self.neighbours.begin)  # read through solver.loads in the passes
         self.timestep = TimeStep(config, self.device, self.ctl_i, self.ctl_f, self.launcher)
         self.integrator = INTEGRATORS[config.step_algorithm](self)
         self._load_modules()
