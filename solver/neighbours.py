@@ -199,6 +199,10 @@ def row_segment(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, oy:
             return RowRange()
         oxlo = xlo - cell[0]
     end = load_i32(begin, row + xhi + 1)
+    start = load_i32(begin, row + xlo)
+    if start == end:
+        # an empty row (most boundary rows around a fluid particle): its cell boundaries are not needed
+        return RowRange(start, end, oxlo, end, end, end, end, 0)
     s1 = end
     s2 = end
     s3 = end
@@ -211,7 +215,7 @@ def row_segment(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, oy:
         s3 = load_i32(begin, row + xlo + 3)
     if xlo + 4 <= xhi:
         s4 = load_i32(begin, row + xlo + 4)
-    return RowRange(load_i32(begin, row + xlo), end, oxlo, s1, s2, s3, s4, 0)
+    return RowRange(start, end, oxlo, s1, s2, s3, s4, 0)
 
 
 @wp.func

@@ -34,7 +34,7 @@ def _count_kernel(cell_div: int, rows: bool, cull: bool):
             space = grid.nct * (1 - side)
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i),
-                                  wp.vec3(pa[0], pa[1], pa[2]), ks2)
+                                  wp.vec3(pa[0], pa[1], pa[2]), ks2, wp.static(cell_div))
                 for j in range(su[0], su[1]):
                     pb = posl[j]
                     off = unit_offset(grid, su)
