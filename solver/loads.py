@@ -1,4 +1,6 @@
-"""Read-only loads of contiguous 1-D state arrays in the neighbour loops, without Warp's general indexing.
+"""Read-only loads of contiguous 1-D state arrays in the neighbour loops, without Warp's general indexing, and a
+reciprocal the CUDA compiler cannot move into those loops (native snippets, CUDA and CPU branches; CI compiles
+the CUDA side for sm_90, tests/unit/solver/test_cuda_build.py).
 
 Warp's ``arr[i]`` wraps negative indices and multiplies by the run-time stride in 64 bits (about ten integer
 instructions on CUDA) and reads a ``vec4`` as separate 32-bit words. The force pass reads ~650 candidate positions
@@ -48,3 +50,21 @@ def check_contiguous(*arrays: wp.array) -> None:
     for a in arrays:
         if a is not None and (a.ndim != 1 or not a.is_contiguous):
             raise ValueError(f"solver.loads needs contiguous 1-D arrays, got shape {a.shape} strides {a.strides}")
+
+
+_RECIP_ONCE = """
+#if defined(__CUDA_ARCH__)
+    float r;
+    asm volatile("rcp.approx.ftz.f32 %0, %1;" : "=f"(r) : "f"(x));
+    return r;
+#else
+    return 1.0f / x;
+#endif
+"""
+
+
+@wp.func_native(_RECIP_ONCE)
+def recip_once(x: float) -> float:
+    """1/x computed where it is written, once: NVRTC otherwise recomputes a particle's 1/rho_a inside the neighbour
+    loop at every neighbour (a special-function op each) instead of keeping it in a register."""
+    ...

@@ -19,7 +19,7 @@ from formats.errors import ConfigError
 
 from .neighbours import (Grid, cell_corner, cell_of, stencil_unit, unit_first_split, unit_next_split, unit_offset,
                          unit_ox)
-from .loads import load_vec4
+from .loads import load_vec4, recip_once
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
 from .physics.shifting import ShiftParams, shift_displacement
@@ -217,7 +217,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 shift[i] = wp.vec4(0.0)
             return
 
-        orhoa = 1.0 / rhoa
+        orhoa = recip_once(rhoa)
         ace = wp.vec3(0.0)
         ddt_sum = float(0.0)
         ddt_cancel = int(0)
