@@ -109,14 +109,20 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
     dt_est = t0_sim / max(step0, 1)
     t_end = cfg.time_max if steps is None else t0_sim + steps * dt_est
     nparts = [0]
+    marks: list[float] = []
 
     def on_part(_snap: object) -> None:  # PARTs are copied to the host as in a real run, not written
         nparts[0] += 1
+        marks.append(time.perf_counter())
 
     t0 = time.perf_counter()
     sim.run(on_part=on_part, tmax=t_end)  # the production loop: batched launches, one host read per batch
     wp.synchronize_device(device)
-    wall = time.perf_counter() - t0
+    t_end_wall = time.perf_counter()
+    wall = t_end_wall - t0
+    # the run starts with PART 0's host copy (once per run; over a few hundred steps of a 5 M-particle case it is a
+    # visible share of "ms/step"), so the window without it is reported beside the plain figure
+    wall_no_part0 = t_end_wall - marks[0] if marks else wall
     snap = sim.snapshot()
     t_sim = float(snap.time) - t0_sim
     done = int(snap.step) - step0
@@ -150,6 +156,7 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
         "overrides": dict(overrides or {}), "cell_div": int(getattr(cfg, "cell_div", 1)),
         "particles": n, "fluid": int(info.case_nfluid), "bound": int(info.nbound),
         "steps_measured": done, "simulated_time_s": t_sim, "wall_s": wall, "ms_per_step": ms,
+        "ms_per_step_without_part0": 1000.0 * wall_no_part0 / max(done, 1),
         "whole_run": steps is None, "parts_copied": nparts[0], "timeout_s": cfg.time_out,
         "steps_for_4s": done if steps is None else (int(np.ceil(4.0 / dt_mean)) if dt_mean > 0 else None),
         "steps_for_4s_is_estimate": steps is not None,
