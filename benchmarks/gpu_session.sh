@@ -9,6 +9,10 @@
 #   base:DP:N             the same with the solver of an older commit unpacked in scratch_dev/base (A/B, same card)
 #   ncu:DP[:MODE[:TUNE]]       Nsight Compute on one force-pass launch of SPHERIC Test 2 at dp DP (speed of light,
 #                         occupancy, launch stats, memory workload), after the spheric stage generated the case
+#   sphericrun:DP:TMAX:TOUT  SPHERIC Test 2 through the command line (warpsph -gpu) to TMAX s, PARTs every TOUT s,
+#                         continuing (-partbegin) from the last PART of this machine's previous sphericrun call at
+#                         the same dp: a whole 4 s that needs more than one 10-minute call, e.g. at dp 0.006
+#                         sphericrun:0.006:1:1, then sphericrun:0.006:2:1, ... (Run.out of every piece in $RES)
 #   sass                  SASS (cuobjdump) of the newest force-pass module in Warp's kernel cache: run it right after
 #                         the spheric stage whose kernel it should show
 #   pump:DP:TMAX          examples/pump_station_outlet at dp DP to TMAX s on the GPU, then flowtool/velplanes/analyse
@@ -71,6 +75,28 @@ print("  pieces " + ", ".join(f"{k}={v:.3f}" for k, v in r.get("pieces_ms", {}).
       + f"; one PART's host copy {r.get('output_ms_per_part', float('nan')):.1f} ms")
 PY
       ;;
+    sphericrun:*)
+      IFS=: read -r _ dp tmax tout <<< "$stage"
+      work=/tmp/sph_$dp
+      if [ ! -f "$work/out/SphericTest2.bi4" ]; then
+        python3 benchmarks/spheric_test2.py --dp "$dp" --generate-only --workdir "$work" \
+          --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml > "$RES/log_gencase_$dp.txt" 2>&1 \
+          || { echo "gencase at dp $dp failed"; tail -5 "$RES/log_gencase_$dp.txt"; continue; }
+      fi
+      chain=/tmp/sphrun_$dp; mkdir -p "$chain"
+      k=$(find "$chain" -maxdepth 1 -name 'run_*' | wc -l)
+      restart=()
+      if [ "$k" -gt 0 ]; then
+        last=$(ls "$chain/run_$((k - 1))"/data/Part_*.bi4 2>/dev/null | tail -1)
+        [ -z "$last" ] && { echo "no PART in $chain/run_$((k - 1)) to continue from"; continue; }
+        num=${last##*Part_}; num=$((10#${num%.bi4}))
+        restart=("-partbegin:$num" "$chain/run_$((k - 1))/data")
+      fi
+      timeout ${SPHERICRUN_TIMEOUT:-540} python3 -m solver.cli ${SPHERICRUN_DEVICE:--gpu} "$work/out/SphericTest2" "$chain/run_$k" \
+        "-tmax:$tmax" "-tout:$tout" "${restart[@]}" > "$RES/log_sphericrun_${dp}_$k.txt" 2>&1
+      cp "$chain/run_$k/Run.out" "$RES/sphericrun_${dp}_Run_$k.out" 2>/dev/null
+      cp "$chain/run_$k/Run.csv" "$RES/sphericrun_${dp}_Run_$k.csv" 2>/dev/null
+      grep -E "Steps:|Simulation Runtime|Physical time" "$chain/run_$k/Run.out" 2>/dev/null || tail -4 "$RES/log_sphericrun_${dp}_$k.txt" ;;
     ncu:*)
       IFS=: read -r _ dp mode tune <<< "$stage"
       extra=""; [ "${mode:-}" = half ] && extra="--cellmode half"; [ -n "${tune:-}" ] && extra="$extra --tune $tune"
