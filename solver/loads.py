@@ -50,6 +50,8 @@ def check_contiguous(*arrays: wp.array) -> None:
     for a in arrays:
         if a is not None and (a.ndim != 1 or not a.is_contiguous):
             raise ValueError(f"solver.loads needs contiguous 1-D arrays, got shape {a.shape} strides {a.strides}")
+        if a is not None and a.dtype == wp.vec4 and a.ptr is not None and a.ptr % 16 != 0:
+            raise ValueError("solver.loads.load_vec4 needs 16-byte aligned arrays (one 128-bit load on CUDA)")
 
 
 _RECIP_ONCE = """
