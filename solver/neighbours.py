@@ -272,6 +272,23 @@ def unit_ox_half(su: StencilUnit, j: int) -> int:
 
 
 @wp.func
+def unit_frame(grid: Grid, su: StencilUnit, pl: wp.vec3) -> wp.vec3:
+    """a's cell-local position ``pl`` in the frame of the unit's first cell: the pair offset to unit particle b is
+    ``unit_frame - posl_b``."""
+    return pl - unit_offset(grid, su)
+
+
+@wp.func
+def unit_frame_at(grid: Grid, su: StencilUnit, j: int, pl: wp.vec3, pu: wp.vec3, sdiv: int) -> wp.vec3:
+    """The frame of unit particle j's cell: a row unit's later cell (x changes; y, z as in ``pu``). ``sdiv`` is the
+    pass's compile-time ``grid.sdiv`` (picks :func:`unit_ox_half` or :func:`unit_ox_full`)."""
+    ox = unit_ox_full(su, j)
+    if sdiv == 2:
+        ox = unit_ox_half(su, j)
+    return wp.vec3(pl[0] - float(ox) * grid.scell[0], pu[1], pu[2])
+
+
+@wp.func
 def unit_first_split(su: StencilUnit, rows: int) -> int:
     """First particle index of a unit past its first cell: where a row unit's x offset first changes (a cell unit:
     its end, the offset never changes)."""

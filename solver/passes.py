@@ -17,8 +17,8 @@ import warp as wp
 
 from formats.errors import ConfigError
 
-from .neighbours import (Grid, cell_corner, cell_of, stencil_unit, unit_first_split, unit_next_split, unit_offset,
-                         unit_ox)
+from .neighbours import (Grid, cell_corner, cell_of, stencil_unit, unit_first_split, unit_frame, unit_frame_at,
+                         unit_next_split)
 from .loads import load_vec4, recip_once
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
@@ -127,7 +127,6 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     in 2-D), drho/dt with DDT, the viscous dt term, SPS tau (written to ``tau_new``) and the shifting sums.
     """
     key = force_key(smooth, visc, ddt, shift, boundary, dim, cell_div, tuning)
-    ox_fn = unit_ox(cell_div)
     rows = tuning.loop == "rows"
     rows_i = int(rows)
     cull_i = int(tuning.cull)
@@ -189,14 +188,11 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2,
                                   wp.static(sdiv))
-                off = unit_offset(grid, su)
-                # a's position in the frame of the unit's (first) cell: the pair offset is pu - pb
-                pu = pl - off
+                pu = unit_frame(grid, su, pl)  # the pair offset to candidate b is pu - posl_b
                 nextb = unit_first_split(su, wp.static(rows_i))
                 for j in range(su[0], su[1]):
-                    if j >= nextb:
-                        # a row unit's next cell (empty cells are passed at once)
-                        pu = wp.vec3(pl[0] - float(wp.static(ox_fn)(su, j)) * grid.scell[0], pu[1], pu[2])
+                    if j >= nextb:  # a row unit's next cell (empty cells are passed at once)
+                        pu = unit_frame_at(grid, su, j, pl, pu, wp.static(sdiv))
                         nextb = unit_next_split(su, j)
                     pb = load_vec4(posl, j)
                     dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
@@ -240,14 +236,11 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2,
                                   wp.static(sdiv))
-                off = unit_offset(grid, su)
-                # a's position in the frame of the unit's (first) cell: the pair offset is pu - pb
-                pu = pl - off
+                pu = unit_frame(grid, su, pl)  # the pair offset to candidate b is pu - posl_b
                 nextb = unit_first_split(su, wp.static(rows_i))
                 for j in range(su[0], su[1]):
-                    if j >= nextb:
-                        # a row unit's next cell (empty cells are passed at once)
-                        pu = wp.vec3(pl[0] - float(wp.static(ox_fn)(su, j)) * grid.scell[0], pu[1], pu[2])
+                    if j >= nextb:  # a row unit's next cell (empty cells are passed at once)
+                        pu = unit_frame_at(grid, su, j, pl, pu, wp.static(sdiv))
                         nextb = unit_next_split(su, j)
                     pb = load_vec4(posl, j)
                     dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
