@@ -23,6 +23,13 @@ export PYTHONPATH=$PWD:${PYTHONPATH:-} PYTHONUNBUFFERED=1 WARPSPH_REFERENCE=$PWD
 OUT=${OUT:-/tmp/out}; RES=${RES:-/tmp/res}; mkdir -p "$OUT" "$RES"
 ROOT=$PWD
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
+# generate SPHERIC Test 2 at dp $1 into $2 once (later stages at the same dp reuse it)
+spheric_case() {
+  [ -f "$2/out/SphericTest2.bi4" ] && return 0
+  python3 benchmarks/spheric_test2.py --dp "$1" --generate-only --workdir "$2" \
+    --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml > "$RES/log_gencase_$1.txt" 2>&1 && return 0
+  echo "gencase at dp $1 failed"; tail -5 "$RES/log_gencase_$1.txt"; return 1
+}
 for stage in "$@"; do
   echo "=== $stage ($(date +%T))"
   tag=${stage//:/_}
@@ -53,11 +60,7 @@ PY
       extra=""
       case "${mode:-}" in half) extra="--cellmode half" ;; full) extra="--cellmode full" ;; esac
       [ -n "${tune:-}" ] && extra="$extra --tune $tune"
-      if [ ! -f "$work/out/SphericTest2.bi4" ]; then
-        python3 benchmarks/spheric_test2.py --dp "$dp" --generate-only --workdir "$work" \
-          --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml --json /dev/null > "$RES/log_gencase_$dp.txt" 2>&1 \
-          || { echo "gencase at dp $dp failed"; tail -5 "$RES/log_gencase_$dp.txt"; continue; }
-      fi
+      spheric_case "$dp" "$work" || continue
       if [ "$kind" = base ]; then
         (cd scratch_dev/base && PYTHONPATH=$PWD:${PYTHONPATH#$ROOT:} timeout ${SPHERIC_TIMEOUT:-150} python3 benchmarks/spheric_test2.py \
           --dp "$dp" $steps ${SPHERIC_ARGS:-} --case "$work/out/SphericTest2" --json "$RES/$tag.json" > "$RES/log_$tag.txt" 2>&1)
@@ -78,11 +81,7 @@ PY
     sphericrun:*)
       IFS=: read -r _ dp tmax tout <<< "$stage"
       work=/tmp/sph_$dp
-      if [ ! -f "$work/out/SphericTest2.bi4" ]; then
-        python3 benchmarks/spheric_test2.py --dp "$dp" --generate-only --workdir "$work" \
-          --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml > "$RES/log_gencase_$dp.txt" 2>&1 \
-          || { echo "gencase at dp $dp failed"; tail -5 "$RES/log_gencase_$dp.txt"; continue; }
-      fi
+      spheric_case "$dp" "$work" || continue
       chain=/tmp/sphrun_$dp; mkdir -p "$chain"
       k=$(find "$chain" -maxdepth 1 -name 'run_*' | wc -l)
       restart=()
