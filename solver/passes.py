@@ -127,6 +127,8 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     in 2-D), drho/dt with DDT, the viscous dt term, SPS tau (written to ``tau_new``) and the shifting sums.
     """
     key = force_key(smooth, visc, ddt, shift, boundary, dim, cell_div, tuning)
+    if key in _FORCE_PASSES:
+        return _FORCE_PASSES[key]
     rows = tuning.loop == "rows"
     rows_i = int(rows)
     cull_i = int(tuning.cull)
@@ -136,8 +138,6 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         kernel_options["module_options"] = {"fast_math": True}
     if tuning.min_blocks > 0:
         kernel_options["launch_bounds"] = (256, int(tuning.min_blocks))
-    if key in _FORCE_PASSES:
-        return _FORCE_PASSES[key]
 
     wall_ddt = ddt.wall_rule(boundary.wall_kind)
     ddt_on = bool(ddt.enabled)
