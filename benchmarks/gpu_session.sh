@@ -16,7 +16,7 @@
 #   sass                  SASS (cuobjdump) of the newest force-pass module in Warp's kernel cache: run it right after
 #                         the spheric stage whose kernel it should show
 #   pump:DP:TMAX          examples/pump_station_outlet at dp DP to TMAX s on the GPU, then flowtool/velplanes/analyse
-# SPHERIC_ARGS adds options to the spheric runs (e.g. "--warmup 5 --split-steps 10 --reps 3" for a very large case).
+# SPHERIC_ARGS adds options to the spheric runs (e.g. "--warmup 5 --reps 3" for a very large case).
 # Every stage's log and JSON go to $RES (default /tmp/res); `pack` tars $RES into $OUT/results_<N>.tgz.
 set -u
 export PYTHONPATH=$PWD:${PYTHONPATH:-} PYTHONUNBUFFERED=1 WARPSPH_REFERENCE=$PWD/.devref

@@ -1,5 +1,5 @@
 """SPHERIC Test 2 (3-D dam break on a box, Kleefsman et al.) on the GPU: ms per step, steps for 4 s, peak GPU memory,
-bytes per particle and the split of the step time by kernel, written as JSON for docs/PERFORMANCE.md.
+bytes per particle and the step's pieces (interaction, dt, update, sort, output), as JSON for docs/PERFORMANCE.md.
 
 The case is the public benchmark's ``SPHERIC_Test2_DamBreak3D_Def_template.xml`` (``shared/reference/benchmarks``)
 with ``resolutionPlaceholder`` replaced by ``--dp``, generated with our gencase and run by our solver through its
@@ -84,8 +84,8 @@ def _time_parts(sim, device: str, reps: int) -> dict[str, float]:
     return out
 
 
-def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps: int = 200,
-            overrides: dict[str, str] | None = None, tuning=None, reps: int = 20) -> dict:
+def measure(case: Path, device: str, steps: int | None, warmup: int, overrides: dict[str, str] | None = None,
+            tuning=None, reps: int = 20) -> dict:
     """Run the case and time it; ``steps`` None runs the whole TimeMax; ``overrides`` are solver options
     (e.g. ``{"CellMode": "half"}``) as the command line would give them; ``tuning`` a ForceTuning."""
     import numpy as np
@@ -123,30 +123,15 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
     # the run starts with PART 0's host copy (once per run; over a few hundred steps of a 5 M-particle case it is a
     # visible share of "ms/step"), so the window without it is reported beside the plain figure
     wall_no_part0 = t_end_wall - marks[0] if marks else wall
+    # output: one PART's device -> host copy (the snapshot a PART file is written from), once per TimeOut
+    t_snap = time.perf_counter()
     snap = sim.snapshot()
+    output_ms = 1000.0 * (time.perf_counter() - t_snap)
     t_sim = float(snap.time) - t0_sim
     done = int(snap.step) - step0
     peak = wp.get_mempool_used_mem_high(device) if device.startswith("cuda") else None
-    # time split: a separate short window with CUDA activity timing on (it adds per-launch overhead, so the
-    # ms/step above is measured without it)
-    timing = None
     resumable = getattr(sim, "stop_reason", None) in (None, "TimeMax")
-    if device.startswith("cuda") and resumable and split_steps > 0:
-        wp.timing_begin(cuda_filter=wp.TIMING_KERNEL | wp.TIMING_MEMCPY | wp.TIMING_MEMSET)
-        for _ in range(split_steps):
-            sim.step()
-        wp.synchronize_device(device)
-        timing = wp.timing_end()
-    split: dict[str, float] = {}
-    for r in timing or ():
-        key = re.sub(r"_[0-9a-f]{6,}$", "", str(r.name))  # kernel name without Warp's module hash
-        split[key] = split.get(key, 0.0) + float(getattr(r, "elapsed", 0.0))
-    total_ms = sum(split.values()) or 1.0
     ms = 1000.0 * wall / max(done, 1)
-    # output: one PART's device -> host copy (the snapshot a PART file is written from), once per TimeOut
-    t0 = time.perf_counter()
-    sim.snapshot()
-    output_ms = 1000.0 * (time.perf_counter() - t0)
     pieces = _time_parts(sim, device, reps) if resumable and reps > 0 else {}
     if pieces:
         pieces["rest_of_step"] = ms - sum(pieces.values())
@@ -166,9 +151,6 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, split_steps
         "pieces_ms": pieces,
         "output_ms_per_part": output_ms,
         "output_ms_per_step": output_ms * nparts[0] / max(done, 1),
-        "time_split_steps": split_steps if timing else 0,
-        "time_split_ms_per_step": {k: v / split_steps for k, v in sorted(split.items(), key=lambda kv: -kv[1])},
-        "time_split_fraction": {k: v / total_ms for k, v in sorted(split.items(), key=lambda kv: -kv[1])},
     }
 
 
@@ -186,7 +168,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workdir", default=None, help="generate the case here and keep it (reuse with --case)")
     ap.add_argument("--json", default=None, help="write the result here (default: stdout)")
     ap.add_argument("--generate-only", action="store_true", help="only generate the case (with --workdir)")
-    ap.add_argument("--split-steps", type=int, default=200, help="steps of the per-kernel time split (0: none)")
     ap.add_argument("--reps", type=int, default=20, help="repetitions of each piece timed alone (0: none)")
     a = ap.parse_args(argv)
     if a.generate_only:
@@ -203,8 +184,8 @@ def main(argv: list[str] | None = None) -> int:
         work = Path(a.workdir) if a.workdir else Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
         case = Path(a.case) if a.case else generate(a.dp, work, _find_template(a.template))
-        res = measure(case, a.device, None if a.full else a.steps, a.warmup, split_steps=a.split_steps,
-                      overrides=overrides, tuning=tuning, reps=a.reps)
+        res = measure(case, a.device, None if a.full else a.steps, a.warmup, overrides=overrides, tuning=tuning,
+                      reps=a.reps)
     res["dp"] = a.dp
     res["tune"] = a.tune
     pub = PUBLISHED.get(a.dp)
