@@ -16,6 +16,7 @@
 #   sass                  SASS (cuobjdump) of the newest force-pass module in Warp's kernel cache: run it right after
 #                         the spheric stage whose kernel it should show
 #   pump:DP:TMAX          examples/pump_station_outlet at dp DP to TMAX s on the GPU, then flowtool/velplanes/analyse
+#   pumpprof:DP:TMAX      the pump case's solver alone under cProfile (host time per call: launches, device reads)
 # SPHERIC_ARGS adds options to the spheric runs (e.g. "--warmup 5 --reps 3" for a very large case).
 # Every stage's log and JSON go to $RES (default /tmp/res); `pack` tars $RES into $OUT/results_<N>.tgz.
 set -u
@@ -129,6 +130,16 @@ PY
       cp "$d"/out/flow/_ResultFlow.csv "$RES/$tag/" 2>/dev/null
       grep -E "Steps|Time per step|Simulation time|Particles" "$d/out/Run.out" 2>/dev/null | tail -4
       cat "$RES/$tag/analysis/summary.json" 2>/dev/null | head -40 ;;
+    pumpprof:*)
+      IFS=: read -r _ dp tmax <<< "$stage"
+      d=/tmp/pumpprof_$dp; rm -rf "$d"; cp -r examples/pump_station_outlet "$d"; rm -rf "$d/geometry"
+      (cd "$d" && python3 make_geometry.py --dp "$dp" --out geometry > /dev/null \
+        && python3 -m gencase.cli PumpStation_Def out/PumpStation -dp:"$dp" > "$RES/log_${tag}_gencase.txt" 2>&1 \
+        && timeout ${PUMP_TIMEOUT:-400} python3 -m cProfile -o "$RES/$tag.prof" -m solver.cli -gpu out/PumpStation out \
+             -tmax:"$tmax" -tout:"$tmax" > "$RES/log_$tag.txt" 2>&1)
+      grep -E "Steps|Time per step|Particles" "$d/out/Run.out" 2>/dev/null | tail -3
+      python3 -c "import pstats,sys; p=pstats.Stats(sys.argv[1]); p.sort_stats('tottime').print_stats(25); p.sort_stats('cumulative').print_stats(30)" \
+        "$RES/$tag.prof" 2>&1 | grep -v "^$" | cut -c1-150 | head -80 ;;
     pack)
       k=$(ls "$OUT"/results_*.tgz 2>/dev/null | wc -l)
       tar czf "$OUT/results_$k.tgz" -C "$RES" . && ls -l "$OUT" ;;
