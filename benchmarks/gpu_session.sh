@@ -16,7 +16,8 @@
 #   sass                  SASS (cuobjdump) of the newest force-pass module in Warp's kernel cache: run it right after
 #                         the spheric stage whose kernel it should show
 #   pump:DP:TMAX          examples/pump_station_outlet at dp DP to TMAX s on the GPU, then flowtool/velplanes/analyse
-#   pumpprof:DP:TMAX      the pump case's solver alone under cProfile (host time per call: launches, device reads)
+#   pumpprof:DP:TMAX[:base]  the pump case's solver alone under cProfile (host time per call: launches, device reads);
+#                         with :base the solver and formats of scratch_dev/base (A/B); PUMP_PROFILE=0 runs it plain
 # SPHERIC_ARGS adds options to the spheric runs (e.g. "--warmup 5 --reps 3" for a very large case).
 # Every stage's log and JSON go to $RES (default /tmp/res); `pack` tars $RES into $OUT/results_<N>.tgz.
 set -u
@@ -131,15 +132,21 @@ PY
       grep -E "Steps|Time per step|Simulation time|Particles" "$d/out/Run.out" 2>/dev/null | tail -4
       cat "$RES/$tag/analysis/summary.json" 2>/dev/null | head -40 ;;
     pumpprof:*)
-      IFS=: read -r _ dp tmax <<< "$stage"
-      d=/tmp/pumpprof_$dp; rm -rf "$d"; cp -r examples/pump_station_outlet "$d"; rm -rf "$d/geometry"
-      (cd "$d" && python3 make_geometry.py --dp "$dp" --out geometry > /dev/null \
-        && python3 -m gencase.cli PumpStation_Def out/PumpStation -dp:"$dp" > "$RES/log_${tag}_gencase.txt" 2>&1 \
-        && timeout ${PUMP_TIMEOUT:-400} python3 -m cProfile -o "$RES/$tag.prof" -m solver.cli -gpu out/PumpStation out \
-             -tmax:"$tmax" -tout:"$tmax" > "$RES/log_$tag.txt" 2>&1)
-      grep -E "Steps|Time per step|Particles" "$d/out/Run.out" 2>/dev/null | tail -3
-      python3 -c "import pstats,sys; p=pstats.Stats(sys.argv[1]); p.sort_stats('tottime').print_stats(25); p.sort_stats('cumulative').print_stats(30)" \
-        "$RES/$tag.prof" 2>&1 | grep -v "^$" | cut -c1-150 | head -80 ;;
+      IFS=: read -r _ dp tmax which <<< "$stage"
+      d=/tmp/pumpprof_$dp
+      if [ ! -f "$d/out/PumpStation.bi4" ]; then
+        rm -rf "$d"; cp -r examples/pump_station_outlet "$d"; rm -rf "$d/geometry"
+        (cd "$d" && python3 make_geometry.py --dp "$dp" --out geometry > /dev/null \
+          && python3 -m gencase.cli PumpStation_Def out/PumpStation -dp:"$dp" > "$RES/log_${tag}_gencase.txt" 2>&1)
+      fi
+      solver_path=$PYTHONPATH; [ "${which:-}" = base ] && solver_path=$ROOT/scratch_dev/base:$PYTHONPATH
+      prof=(-m cProfile -o "$RES/$tag.prof"); [ "${PUMP_PROFILE:-1}" = 0 ] && prof=()
+      rm -rf "$d/run"
+      (cd "$d" && PYTHONPATH=$solver_path timeout ${PUMP_TIMEOUT:-400} python3 "${prof[@]}" -m solver.cli -gpu \
+        out/PumpStation run -tmax:"$tmax" -tout:"$tmax" > "$RES/log_$tag.txt" 2>&1)
+      grep -E "Steps|Time per step|Particles" "$d/run/Run.out" 2>/dev/null | tail -3
+      [ -f "$RES/$tag.prof" ] && python3 -c "import pstats,sys; p=pstats.Stats(sys.argv[1]); p.sort_stats('tottime').print_stats(12); p.sort_stats('cumulative').print_stats(25)" \
+        "$RES/$tag.prof" 2>&1 | grep -v "^$" | cut -c1-150 | head -50 ;;
     pack)
       k=$(ls "$OUT"/results_*.tgz 2>/dev/null | wc -l)
       tar czf "$OUT/results_$k.tgz" -C "$RES" . && ls -l "$OUT" ;;
