@@ -168,6 +168,9 @@ class InOutZones:
         dirout: folder of ``InOut_Flow.csv`` (None: no file).
     """
 
+    #: after_step ends with ``sim.sort()``, which the core then uses as the step's closing sort
+    resorts_after_step = True
+
     def __init__(self, definition: InOutDef, mode: str = "deliver", options: DeliverOptions | None = None,
                  mk_points: dict[int, np.ndarray] | None = None, dirout: str | Path | None = None, config=None,
                  mk_ranges: dict[int, tuple[int, int]] | None = None):
@@ -614,9 +617,10 @@ class InOutZones:
         """Move the buffer, classify/refill, update counters, impose buffer data at t + dt, log at TimeOut.
 
         ``dt`` may be the core's device dt array; the step length is taken from the advance of the device time
-        instead, so that the no-op launches the core makes after an output time in a batch are skipped. At the end
-        the state is re-sorted (``sim.sort()``) so that new, released and deleted particles and the refreshed
-        buffer pressure are in the cell lists of the next interaction.
+        instead, so that the no-op launches the core makes after an output time in a batch are skipped. The state
+        arrives unsorted (the core leaves its closing sort to this hook, ``resorts_after_step``; no kernel here
+        depends on the particle order); at the end it is sorted (``sim.sort()``) so that new, released and deleted
+        particles and the refreshed buffer pressure are in the cell lists of the next interaction.
         """
         t_new = self._device_time(sim)
         if t_new <= self.t:

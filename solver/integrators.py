@@ -283,7 +283,7 @@ class Verlet(Integrator):
         s.interact()
         s.timestep.compute(s.state, CF_DT)
         self.update()
-        s.sort()
+        s.end_step_sort()
 
     def update(self) -> None:
         """The step's update from the interaction and dt already on the device: shifting, positions, velocities,
@@ -321,7 +321,7 @@ class Symplectic(Integrator):
                                                        s.shift_array, s.use_shift, st.code, st.pos, st.velrho,
                                                        st.pos_pre, st.velrho_pre])
         self._advance()
-        s.sort()
+        s.end_step_sort()
 
 
 INTEGRATORS = {1: Verlet, 2: Symplectic}

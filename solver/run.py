@@ -292,6 +292,9 @@ class Simulation:
                 z.setup(self)
         self._hooks_before = [z for z in self.zones if hasattr(z, "before_step")]
         self._hooks_after = [z for z in self.zones if hasattr(z, "after_step")]
+        #: a zone re-sorts the state after every step (inout: new, released and deleted particles): that sort is
+        #: then the step's closing sort too
+        self.zone_resorts = any(getattr(z, "resorts_after_step", False) for z in self._hooks_after)
         self.sort()
         self._part0_done = False
 
@@ -323,6 +326,12 @@ class Simulation:
         if self._sort_record is None or self._sort_record[0] != key:
             self._sort_record = (key, self.launcher.record(lambda: self._sort_launches(step_end)))
         replay(self._sort_record[1])
+
+    def end_step_sort(self) -> None:
+        """The step's closing sort, left to the zone that re-sorts after the step when there is one (one sort per
+        step instead of two; the zone's kernels do not depend on the particle order)."""
+        if not self.zone_resorts:
+            self.sort()
 
     def _sort_launches(self, step_end: bool) -> None:
         st = self.state

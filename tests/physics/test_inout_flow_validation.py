@@ -74,7 +74,7 @@ def test_duct_delivered_flow_and_balance(device):
 
 
 def _pipe_tank_run(device, mode, treat, rhop, tmax):
-    cfg, init, g = pipe_tank(dp=DP, u=0.5, tank_h=0.6, params={"TimeMax": str(tmax), "TimeOut": "0.1"})
+    cfg, init, g = pipe_tank(dp=DP, u=0.5, tank_h=0.7, params={"TimeMax": str(tmax), "TimeOut": "0.1"})
     q_lps = 0.5 * (g["z1"] - g["z0"] + DP) / 1e-2
     text = zone_text(g["xin"], g["z0"], g["z1"], 1,
                      f'<flowvelocity active="true" units="l/s"/><velocity v="{q_lps!r}"/>', treat=treat, rhop=rhop)
@@ -98,6 +98,10 @@ def test_pipe_into_rising_tank_deliver_and_compat(device):
     0.1 %, over [0.5, 4] s it was measured at 0.9996 (mass 1.0003). Compatibility mode (DualSPHysics 5.4: p = 0
     buffer, remove fluid entering the inlet, the XML's recommendation) is recorded over [0.5, 2] s and must show
     the deficit (> 2 %) the project exists to remove.
+
+    The tank is 0.7 m tall: the level reaches ~0.58 m at 4 s, and with a 0.6 m tank (domain top z = 0.586 m) the
+    sloshing surface left the domain from 3.75 s on in some runs (excluded by position), which is an overflow of
+    the test's tank, not a flow deficit of the inlet.
     """
     cp_d, mass_d, f_d = _pipe_tank_run(device, "deliver", 2, 0, 4.0)
     cp_c, mass_c, f_c = _pipe_tank_run(device, "compat", 2, 0, 2.0)
