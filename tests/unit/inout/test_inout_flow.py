@@ -147,3 +147,21 @@ def test_particles_mkfluid_zone_end_to_end(tmp_path, device):
     assert int(np.count_nonzero(code & 0x20)) == 10  # the mk 1 particles are inactive
     sim.run(on_part=lambda s: None)
     assert zones.flows[0].net == 30  # 10 columns x 0.3 m/s x 0.1 s / 0.01 m
+
+
+def test_one_cell_sort_per_step_with_zones(device):
+    """With inout zones the step's closing sort is the zones' re-sort (``Simulation.end_step_sort``): exactly one
+    sort per step (two before: the integrator's and the zones'), and none of the step's recorded launches sorts."""
+    cfg, init, g = duct(dp=DP, length=0.3, u=0.5, params={"TimeMax": "0.01", "TimeOut": "0.01"})
+    text = (zone_text(g["xin"], g["z0"], g["z1"], 1, '<velocity v="0.5"/>')
+            + zone_text(g["xout"], g["z0"], g["z1"], -1, '<velocity v="-0.5"/>', treat=1, rhop=2))
+    zones = InOutZones(parse(text), mode="deliver", config=cfg)
+    sim = Simulation(cfg, init, device, zones=[zones])
+    assert sim.zone_resorts
+    calls = []
+    real_sort = sim.sort
+    sim.sort = lambda step_end=True: (calls.append(step_end), real_sort(step_end))
+    sim._recorded = None  # record the step again with the counting sort
+    for _ in range(3):
+        sim.step()
+    assert calls == [True, True, True], calls
