@@ -147,17 +147,22 @@ def test_velocity_series_followed(device):
     assert 0.25 * 1.1 < ramp < 0.5
 
 
-@pytest.mark.xfail(strict=True, reason="known: speed noise and particle pairing next to an inlet grow with the back "
-                   "pressure (docs/INOUT.md section 10); remove this mark once it is fixed")
-def test_inlet_region_stays_quiet_under_back_pressure(device):
+@pytest.mark.parametrize("shifting", [
+    pytest.param("0", marks=pytest.mark.xfail(strict=True, reason="known: without shifting the speed noise and the "
+                                              "particle pairing next to an inlet grow with the back pressure "
+                                              "(docs/INOUT.md section 10); remove this mark once it is fixed")),
+    "3"])
+def test_inlet_region_stays_quiet_under_back_pressure(device, shifting):
     """The rising tank of (b), deliver mode, 0-3 s, PARTs every 0.02 s, particles with -0.07 < x < 0.1 m (the buffer
     and the first 10 dp after the inlet plane).
 
     A quiet inlet keeps the largest speed there within 3 U (U = 0.5 m/s, the imposed mean) over [2.5, 3] s and has
     fewer than 2 pairs closer than 0.6 dp per PART on average (a lattice has none; a settled SPH fluid almost none).
-    Measured 2026-12-13 (CPU): 2.27 m/s and 10 pairs per PART, hence the strict xfail.
+    Measured 2026-12-13 (CPU): without shifting 2.27 m/s and 10 pairs per PART (strict xfail); with shifting
+    (mode 3, ShiftCoef -2) the noise does not form.
     """
-    cfg, init, g = pipe_tank(dp=DP, u=0.5, tank_h=0.7, params={"TimeMax": "3.0", "TimeOut": "0.02"})
+    cfg, init, g = pipe_tank(dp=DP, u=0.5, tank_h=0.7, params={"TimeMax": "3.0", "TimeOut": "0.02",
+                                                               "Shifting": shifting, "ShiftCoef": "-2"})
     q_lps = 0.5 * (g["z1"] - g["z0"] + DP) / 1e-2
     text = zone_text(g["xin"], g["z0"], g["z1"], 1,
                      f'<flowvelocity active="true" units="l/s"/><velocity v="{q_lps!r}"/>', treat=2, rhop=0)
@@ -177,6 +182,6 @@ def test_inlet_region_stays_quiet_under_back_pressure(device):
         speeds.append(float(np.linalg.norm(s.vel[sel], axis=1).max()))
 
     sim.run(on_part=part)
-    _record(test="inlet_noise", device=device, vmax=float(np.mean(speeds)), pairs=float(np.mean(pairs)))
+    _record(test="inlet_noise", device=device, shifting=shifting, vmax=float(np.mean(speeds)), pairs=float(np.mean(pairs)))
     assert np.mean(speeds) <= 1.5, f"largest speed next to the inlet {np.mean(speeds):.2f} m/s (> 3 U)"
     assert np.mean(pairs) < 2.0, f"{np.mean(pairs):.1f} particle pairs closer than 0.6 dp per PART"
