@@ -159,10 +159,11 @@ def test_inlet_region_stays_quiet_under_back_pressure(device, shifting):
     A quiet inlet keeps the largest speed there within 3 U (U = 0.5 m/s, the imposed mean) over [2.5, 3] s and has
     fewer than 2 pairs closer than 0.6 dp per PART on average (a lattice has none; a settled SPH fluid almost none).
     Measured 2026-12-13 (CPU): without shifting 2.27 m/s and 10 pairs per PART (strict xfail); with shifting
-    (mode 3, ShiftCoef -2) the noise does not form.
+    (mode 3, ShiftCoef -2, ShiftTFS 1.5) the noise does not form.
     """
     cfg, init, g = pipe_tank(dp=DP, u=0.5, tank_h=0.7, params={"TimeMax": "3.0", "TimeOut": "0.02",
-                                                               "Shifting": shifting, "ShiftCoef": "-2"})
+                                                               "Shifting": shifting, "ShiftCoef": "-2",
+                                                               "ShiftTFS": "1.5"})
     q_lps = 0.5 * (g["z1"] - g["z0"] + DP) / 1e-2
     text = zone_text(g["xin"], g["z0"], g["z1"], 1,
                      f'<flowvelocity active="true" units="l/s"/><velocity v="{q_lps!r}"/>', treat=2, rhop=0)
