@@ -77,6 +77,10 @@ class DeliverOptions:
         eps_min, eps_max: clamp of the relative correction.
         rate: largest change of the correction per second [1/s].
         suction: hydrostatic density without the rho >= rho0 clamp (allows p < 0).
+        release_shift: depth [dp] downstream of each inlet plane in which the fluid is shifted (Shifting 3,
+            ShiftCoef -2, ShiftTFS 1.5 in 2-D / 2.75 in 3-D) when the run has no shifting of its own; 0 = off.
+            Without it the fluid released by a kinematic buffer clumps into close pairs right after the plane and
+            its speed and density noise grows with the back pressure until particles blow up (docs/INOUT.md 10).
     """
 
     feedback: bool = True
@@ -88,6 +92,7 @@ class DeliverOptions:
     eps_max: float = 0.5
     rate: float = 2.0
     suction: bool = True
+    release_shift: float = 10.0
 
 
 class ZoneFlow:
@@ -226,6 +231,27 @@ class InOutZones:
         self.n0 = n0
         self.extra_capacity = int(n0 * (1.0 + self.definition.memoryresize_size0) + 1.2 * released) + 64
 
+    def shift_regions(self, cfg) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Boxes (lo, hi) [m] where the core shifts the fluid of a run without shifting: for every inlet zone in
+        deliver mode, the zone's points swept ``release_shift`` dp downstream along its direction, widened by 2h
+        (empty in compat mode or with ``release_shift`` 0)."""
+        if self.mode != "deliver" or self.options.release_shift <= 0:
+            return []
+        self._prepare(cfg)
+        c = cfg.constants
+        depth = float(self.options.release_shift) * c.dp
+        out = []
+        for z, g in zip(self.definition.zones, self.geoms, strict=True):
+            if z.behaviour != "inlet" or len(g.points) == 0:
+                continue
+            pts = np.vstack([g.points, g.points + depth * np.asarray(g.direction, float)])
+            lo = pts.min(axis=0) - 2.0 * c.h
+            hi = pts.max(axis=0) + 2.0 * c.h
+            if c.dim == 2:
+                lo[1], hi[1] = -1e30, 1e30
+            out.append((lo, hi))
+        return out
+
     # -- construction -------------------------------------------------------------------------------------------------
     @classmethod
     def from_case_xml(cls, path: str | Path, dim: int, mode: str | None = None, **kw) -> InOutZones | None:
@@ -255,6 +281,8 @@ class InOutZones:
                   if p.get("key") is not None and (p.get("active") or "true").lower() not in ("false", "0")}
         if any(isinstance(z.shape, ParticlesShape) for z in d.zones) and "mk_points" not in kw:
             kw["mk_points"], kw["mk_ranges"] = _mk_fluid_points(path, d)
+        if "InOutReleaseShift" in params and "options" not in kw:
+            kw["options"] = DeliverOptions(release_shift=_release_shift(params["InOutReleaseShift"], path.name))
         return cls(d, mode=mode_from_parameters(params, mode), **kw)
 
     def _refuse_unsupported(self) -> None:
@@ -1010,6 +1038,18 @@ class InOutZones:
                     v = r[k]
                     vals.append("" if v is None else (f"{v:.9g}" if isinstance(v, float) else str(v)))
                 fh.write(";".join(vals) + "\n")
+
+
+def _release_shift(value: str, file: str) -> float:
+    """``<parameter key="InOutReleaseShift" value="...">``: the release-shifting depth in dp (>= 0)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = -1.0
+    if not v >= 0.0 or not math.isfinite(v):
+        raise ConfigError(f'{file}: <parameter key="InOutReleaseShift" value="{value}">: expected a depth in dp >= 0 '
+                          "(0 switches the release shifting of deliver-mode inlets off)")
+    return v
 
 
 def mode_from_parameters(parameters, override: str | None = None) -> str:

@@ -344,6 +344,25 @@ def shifting_displacement(ctl_i: wp.array(dtype=wp.int32), ctl_f: wp.array(dtype
 
 
 @wp.kernel
+def keep_shift_in_boxes(ctl_i: wp.array(dtype=wp.int32), pos: wp.array(dtype=wp.vec3d), lo: wp.array(dtype=wp.vec3d),
+                        hi: wp.array(dtype=wp.vec3d), nbox: int, shift: wp.array(dtype=wp.vec4)):
+    """Shifting confined to boxes (the inlets' release regions): ds = 0 for fluid outside every box."""
+    i = wp.tid()
+    if ctl_i[CI_FROZEN] != 0:
+        return
+    if i >= ctl_i[CI_NP] or i < ctl_i[CI_NPB]:
+        return
+    x = pos[i]
+    for k in range(nbox):
+        a = lo[k]
+        b = hi[k]
+        if x[0] >= a[0] and x[0] <= b[0] and x[1] >= a[1] and x[1] <= b[1] and x[2] >= a[2] and x[2] <= b[2]:
+            return
+    s = shift[i]
+    shift[i] = wp.vec4(0.0, 0.0, 0.0, s[3])
+
+
+@wp.kernel
 def hand_over_tau(ctl_i: wp.array(dtype=wp.int32), tau_new: wp.array(dtype=vec6), tau: wp.array(dtype=vec6)):
     """SPS lag: the stress of this interaction becomes the one the next interaction uses."""
     i = wp.tid()

@@ -33,13 +33,14 @@ from .passes import (
     default_tuning,
     force_pass,
     hand_over_tau,
+    keep_shift_in_boxes,
     prepare_interaction,
     shifting_displacement,
 )
 from .periodic import resolve_domain
 from .physics.ddt import DdtParams
 from .physics.eos import Tait
-from .physics.shifting import ShiftParams
+from .physics.shifting import ShiftFull, ShiftParams
 from .physics.viscosity import ViscoParams
 from .state import (
     CF_DT,
@@ -217,7 +218,19 @@ class Simulation:
 
         dmin, dmax = resolve_domain(config, initial.pos)
         self.cells = _search_grid(dmin, dmax, config, self.tuning)
-        self.state = st = ParticleState(capacity, config.state_options(), self.device)
+        shifting, shift_coef, shift_tfs = config.shifting_option, config.shift_coef, config.shift_tfs
+        #: boxes that confine the shifting of a run without its own (the zones' release regions), or None
+        self.shift_boxes = None
+        if not shifting.enabled:
+            boxes = [b for z in self.zones if hasattr(z, "shift_regions") for b in z.shift_regions(config)]
+            if boxes:
+                shifting, shift_coef, shift_tfs = ShiftFull, -2.0, (1.5 if c.dim == 2 else 2.75)
+                self.shift_boxes = (wp.array([wp.vec3d(*lo) for lo, _ in boxes], dtype=wp.vec3d, device=self.device),
+                                    wp.array([wp.vec3d(*hi) for _, hi in boxes], dtype=wp.vec3d, device=self.device))
+                log.info("shifting (full, coef -2, TFS %g) confined to %d inlet release region(s)", shift_tfs,
+                         len(boxes))
+        options = config.state_options() | ({"shifting"} if shifting.enabled else set())
+        self.state = st = ParticleState(capacity, options, self.device)
         st.n = n
         velrho = np.concatenate([initial.vel.astype(np.float32), initial.rhop[:, None].astype(np.float32)], axis=1)
         velrho[~fluid, :3] = 0.0
@@ -263,13 +276,13 @@ class Simulation:
         self.ddt_params = DdtParams()
         config.ddt.fill(self.ddt_params, config.density_dt_value, c.h, c.cs0, c.rho0, c.gravity[2], c.b, c.gamma)
         self.shift_params = ShiftParams()
-        config.shifting_option.fill(self.shift_params, config.shift_coef, config.shift_tfs, c.h, c.dp, c.dim)
+        shifting.fill(self.shift_params, shift_coef, shift_tfs, c.h, c.dp, c.dim)
         self.eos_params = Tait.Params()
         Tait.fill(self.eos_params, c.b, c.rho0, c.gamma)
 
-        self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, config.shifting_option,
+        self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, shifting,
                                        config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
-        self.use_shift = int(config.shifting_option.enabled)
+        self.use_shift = int(shifting.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
         dummy6 = wp.zeros(1, dtype=vec6, device=self.device)
         self.shift_array = st.shift if st.has("shift") else dummy4
@@ -301,7 +314,8 @@ class Simulation:
     # --- building blocks (launch only, no synchronisation) -----------------------------------------------------
     def kernels(self) -> list:
         """Every kernel the run launches."""
-        ks = [self.force_kernel, prepare_interaction, shifting_displacement, hand_over_tau, diagnostics.mark_dead]
+        ks = [self.force_kernel, prepare_interaction, shifting_displacement, keep_shift_in_boxes, hand_over_tau,
+              diagnostics.mark_dead]
         return ks + self.neighbours.kernels() + self.timestep.kernels() + self.integrator.kernels()
 
     def _load_modules(self) -> None:
@@ -358,6 +372,10 @@ class Simulation:
         if self.use_shift and self.state.n:
             self.launcher.launch(shifting_displacement, self.state.n,
                                  [self.ctl_i, self.ctl_f, self.state.velrho, self.shift_params, self.shift_array])
+            if self.shift_boxes is not None:
+                lo, hi = self.shift_boxes
+                self.launcher.launch(keep_shift_in_boxes, self.state.n,
+                                     [self.ctl_i, self.state.pos, lo, hi, lo.shape[0], self.shift_array])
 
     def _capture(self, ops: list) -> Any:
         """Capture a recorded step into a CUDA graph (None, and graphs off, if the capture fails)."""

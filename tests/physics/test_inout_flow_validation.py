@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "unit" / "inout"))
 
 from inout_cases import circle_zone_text, duct, jet_tank_3d, parse, parse3, pipe_tank, zone_text
 
-from solver.inout import InOutZones
+from solver.inout import DeliverOptions, InOutZones
 from solver.inout_measure import ControlPlane, FluidCounter
 from solver.run import Simulation
 
@@ -147,19 +147,21 @@ def test_velocity_series_followed(device):
     assert 0.25 * 1.1 < ramp < 0.5
 
 
-@pytest.mark.parametrize("shifting", [
-    pytest.param("0", marks=pytest.mark.xfail(strict=True, reason="known: without shifting the speed noise and the "
-                                              "particle pairing next to an inlet grow with the back pressure "
-                                              "(docs/INOUT.md section 10); remove this mark once it is fixed")),
-    "3"])
-def test_inlet_region_stays_quiet_under_back_pressure(device, shifting):
+@pytest.mark.parametrize(("shifting", "release_shift"), [
+    pytest.param("0", 0.0, marks=pytest.mark.xfail(strict=True, reason="known: with no shifting at all the speed noise "
+                                                   "and the particle pairing next to an inlet grow with the back "
+                                                   "pressure (docs/INOUT.md section 10)")),
+    ("0", 10.0),  # the deliver-mode default: shifting only in the 10 dp after the inlet plane
+    ("3", 0.0)])  # shifting everywhere
+def test_inlet_region_stays_quiet_under_back_pressure(device, shifting, release_shift):
     """The rising tank of (b), deliver mode, 0-3 s, PARTs every 0.02 s, particles with -0.07 < x < 0.1 m (the buffer
     and the first 10 dp after the inlet plane).
 
     A quiet inlet keeps the largest speed there within 3 U (U = 0.5 m/s, the imposed mean) over [2.5, 3] s and has
     fewer than 2 pairs closer than 0.6 dp per PART on average (a lattice has none; a settled SPH fluid almost none).
-    Measured 2026-12-13 (CPU): without shifting 2.27 m/s and 10 pairs per PART (strict xfail); with shifting
-    (mode 3, ShiftCoef -2, ShiftTFS 1.5) the noise does not form.
+    Measured 2026-12-13 (CPU): with no shifting at all 2.27 m/s and 10 pairs per PART (strict xfail); with the
+    deliver mode's release shifting (the 10 dp after the plane) or with shifting everywhere (mode 3, ShiftCoef -2,
+    ShiftTFS 1.5) the noise does not form.
     """
     cfg, init, g = pipe_tank(dp=DP, u=0.5, tank_h=0.7, params={"TimeMax": "3.0", "TimeOut": "0.02",
                                                                "Shifting": shifting, "ShiftCoef": "-2",
@@ -167,7 +169,7 @@ def test_inlet_region_stays_quiet_under_back_pressure(device, shifting):
     q_lps = 0.5 * (g["z1"] - g["z0"] + DP) / 1e-2
     text = zone_text(g["xin"], g["z0"], g["z1"], 1,
                      f'<flowvelocity active="true" units="l/s"/><velocity v="{q_lps!r}"/>', treat=2, rhop=0)
-    zones = InOutZones(parse(text), mode="deliver", config=cfg)
+    zones = InOutZones(parse(text), mode="deliver", config=cfg, options=DeliverOptions(release_shift=release_shift))
     sim = Simulation(cfg, init, device, zones=[zones])
     nb = cfg.particles.nfixed
     speeds, pairs = [], []
@@ -183,6 +185,6 @@ def test_inlet_region_stays_quiet_under_back_pressure(device, shifting):
         speeds.append(float(np.linalg.norm(s.vel[sel], axis=1).max()))
 
     sim.run(on_part=part)
-    _record(test="inlet_noise", device=device, shifting=shifting, vmax=float(np.mean(speeds)), pairs=float(np.mean(pairs)))
+    _record(test="inlet_noise", device=device, shifting=shifting, release_shift=release_shift, vmax=float(np.mean(speeds)), pairs=float(np.mean(pairs)))
     assert np.mean(speeds) <= 1.5, f"largest speed next to the inlet {np.mean(speeds):.2f} m/s (> 3 U)"
     assert np.mean(pairs) < 2.0, f"{np.mean(pairs):.1f} particle pairs closer than 0.6 dp per PART"

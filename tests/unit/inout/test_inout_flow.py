@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from inout_cases import duct, parse, pipe_tank, zone_text
 
-from solver.inout import InOutZones
+from solver.inout import DeliverOptions, InOutZones
 from solver.inout_measure import ControlPlane, FluidCounter
 from solver.run import Simulation
 
@@ -165,3 +165,45 @@ def test_one_cell_sort_per_step_with_zones(device):
     for _ in range(3):
         sim.step()
     assert calls == [True, True, True], calls
+
+
+def _duct_sim(device, mode="deliver", options=None, params=None):
+    cfg, init, g = duct(dp=DP, length=0.3, u=0.5, params={"TimeMax": "0.01", "TimeOut": "0.01", **(params or {})})
+    text = (zone_text(g["xin"], g["z0"], g["z1"], 1, '<velocity v="0.5"/>')
+            + zone_text(g["xout"], g["z0"], g["z1"], -1, '<velocity v="-0.5"/>', treat=1, rhop=2))
+    zones = InOutZones(parse(text), mode=mode, config=cfg, options=options)
+    return Simulation(cfg, init, device, zones=[zones]), cfg
+
+
+def test_release_shifting_confined_to_the_inlet(device):
+    """Deliver mode without shifting of the run's own: the fluid is shifted only in the inlet's release region (the
+    10 dp after the plane, widened by 2h; docs/INOUT.md 10), so its displacement is zero everywhere else and non-zero
+    somewhere inside; compat mode, or release_shift 0, shifts nothing."""
+    sim, cfg = _duct_sim(device)
+    assert sim.use_shift == 1 and sim.shift_boxes is not None
+    for _ in range(20):
+        sim.step()
+    st = sim.state
+    npok = int(sim.ctl_i.numpy()[0])
+    npb = int(sim.ctl_i.numpy()[1])
+    x = st.download("pos", npb, npok)[:, 0]
+    ds = np.abs(st.download("shift", npb, npok)[:, :3]).max(axis=1)
+    hi = float(sim.shift_boxes[1].numpy()[0][0])
+    assert hi == pytest.approx(10 * DP + 2 * cfg.constants.h, abs=1e-9)
+    assert np.all(ds[x > hi] == 0.0)
+    assert np.any(ds[x <= hi] > 0.0)
+    for kw in ({"mode": "compat"}, {"options": DeliverOptions(release_shift=0.0)}):
+        other, _ = _duct_sim(device, **kw)
+        assert other.use_shift == 0 and other.shift_boxes is None
+
+
+def test_release_shift_parameter():
+    """``<parameter key="InOutReleaseShift">`` sets the depth; a negative or non-numeric value is a ConfigError."""
+    from formats.errors import ConfigError
+    from solver.inout import _release_shift
+
+    assert _release_shift("4", "Case.xml") == 4.0
+    assert _release_shift("0", "Case.xml") == 0.0
+    for bad in ("-1", "deep", "nan"):
+        with pytest.raises(ConfigError, match="InOutReleaseShift"):
+            _release_shift(bad, "Case.xml")
