@@ -394,6 +394,10 @@ def _loop(req, cfg, sim, writer, runlog, progress, blocks, info, head, restart_s
     runlog("")
     for ln in _config_lines(cfg, case_name, req.overrides):
         runlog(ln)
+    if getattr(sim, "shift_boxes", None) is not None:
+        runlog(f"  Inlet release shifting: Full (ShiftCoef={sim.shift_params.coef:g}, ShiftTFS="
+               f"{sim.shift_params.tfs:g}) in {sim.shift_boxes[0].shape[0]} inlet release region(s) only "
+               "(deliver mode, InOutReleaseShift; docs/INOUT.md 5.5)")
     runlog("")
     for ln in _summary_lines(blocks):
         runlog(ln)

@@ -88,6 +88,8 @@ def test_pump_station_ci(tmp_path):
     assert all(r["balance_residual"] == 0 for r in rows), [r["balance_residual"] for r in rows]
     assert rows[-1]["cum_lost"] == 0
     _check_inlet(out, res, min_released=25)
+    # the deliver-mode inlet shifts its release region only (docs/INOUT.md 5.5), and Run.out says so
+    assert "Inlet release shifting: Full" in (out / "Run.out").read_text(encoding="utf-8")
 
 
 @pytest.mark.slow
