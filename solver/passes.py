@@ -328,38 +328,35 @@ def prepare_interaction(grid: Grid, pos: wp.array(dtype=wp.vec3d), velrho: wp.ar
                       tait_pressure(velrho[i][3], ep))
 
 
-@wp.kernel
-def shifting_displacement(ctl_i: wp.array(dtype=wp.int32), ctl_f: wp.array(dtype=wp.float64),
-                          velrho: wp.array(dtype=wp.vec4), sp: ShiftParams, shift: wp.array(dtype=wp.vec4)):
-    """Shifting pass: turn gradC/divr into the displacement ds (xyz) with the step dt and the interaction |v|."""
-    i = wp.tid()
-    if ctl_i[CI_FROZEN] != 0:
-        return
-    if i >= ctl_i[CI_NP] or i < ctl_i[CI_NPB]:
-        return
-    s = shift[i]
-    v = velrho[i]
-    ds = shift_displacement(wp.vec3(s[0], s[1], s[2]), s[3], wp.vec3(v[0], v[1], v[2]), float(ctl_f[CF_DT]), sp)
-    shift[i] = wp.vec4(ds[0], ds[1], ds[2], s[3])
-
-
-@wp.kernel
-def keep_shift_in_boxes(ctl_i: wp.array(dtype=wp.int32), pos: wp.array(dtype=wp.vec3d), lo: wp.array(dtype=wp.vec3d),
-                        hi: wp.array(dtype=wp.vec3d), nbox: int, shift: wp.array(dtype=wp.vec4)):
-    """Shifting confined to boxes (the inlets' release regions): ds = 0 for fluid outside every box."""
-    i = wp.tid()
-    if ctl_i[CI_FROZEN] != 0:
-        return
-    if i >= ctl_i[CI_NP] or i < ctl_i[CI_NPB]:
-        return
-    x = pos[i]
+@wp.func
+def in_any_box(x: wp.vec3d, lo: wp.array(dtype=wp.vec3d), hi: wp.array(dtype=wp.vec3d), nbox: int) -> bool:
+    """Whether x lies in one of the first nbox axis-aligned boxes [lo[k], hi[k]]."""
     for k in range(nbox):
         a = lo[k]
         b = hi[k]
         if x[0] >= a[0] and x[0] <= b[0] and x[1] >= a[1] and x[1] <= b[1] and x[2] >= a[2] and x[2] <= b[2]:
-            return
+            return True
+    return False
+
+
+@wp.kernel
+def shifting_displacement(ctl_i: wp.array(dtype=wp.int32), ctl_f: wp.array(dtype=wp.float64),
+                          velrho: wp.array(dtype=wp.vec4), sp: ShiftParams, pos: wp.array(dtype=wp.vec3d),
+                          box_lo: wp.array(dtype=wp.vec3d), box_hi: wp.array(dtype=wp.vec3d), nbox: int,
+                          shift: wp.array(dtype=wp.vec4)):
+    """Shifting pass: turn gradC/divr into the displacement ds (xyz) with the step dt and the interaction |v|;
+    with nbox > 0 only fluid inside one of the boxes moves (the inlets' release regions), elsewhere ds = 0."""
+    i = wp.tid()
+    if ctl_i[CI_FROZEN] != 0:
+        return
+    if i >= ctl_i[CI_NP] or i < ctl_i[CI_NPB]:
+        return
     s = shift[i]
-    shift[i] = wp.vec4(0.0, 0.0, 0.0, s[3])
+    ds = wp.vec3(0.0)
+    if nbox == 0 or in_any_box(pos[i], box_lo, box_hi, nbox):
+        v = velrho[i]
+        ds = shift_displacement(wp.vec3(s[0], s[1], s[2]), s[3], wp.vec3(v[0], v[1], v[2]), float(ctl_f[CF_DT]), sp)
+    shift[i] = wp.vec4(ds[0], ds[1], ds[2], s[3])
 
 
 @wp.kernel

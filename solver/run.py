@@ -33,7 +33,6 @@ from .passes import (
     default_tuning,
     force_pass,
     hand_over_tau,
-    keep_shift_in_boxes,
     prepare_interaction,
     shifting_displacement,
 )
@@ -284,6 +283,7 @@ class Simulation:
                                        config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
         self.use_shift = int(shifting.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
+        self._no_box = wp.zeros(1, dtype=wp.vec3d, device=self.device)
         dummy6 = wp.zeros(1, dtype=vec6, device=self.device)
         self.shift_array = st.shift if st.has("shift") else dummy4
         self._tau = st.tau if st.has("tau") else dummy6
@@ -314,8 +314,7 @@ class Simulation:
     # --- building blocks (launch only, no synchronisation) -----------------------------------------------------
     def kernels(self) -> list:
         """Every kernel the run launches."""
-        ks = [self.force_kernel, prepare_interaction, shifting_displacement, keep_shift_in_boxes, hand_over_tau,
-              diagnostics.mark_dead]
+        ks = [self.force_kernel, prepare_interaction, shifting_displacement, hand_over_tau, diagnostics.mark_dead]
         return ks + self.neighbours.kernels() + self.timestep.kernels() + self.integrator.kernels()
 
     def _load_modules(self) -> None:
@@ -370,12 +369,11 @@ class Simulation:
     def shift_displacement(self) -> None:
         """Shifting pass (after dt is known), when shifting is on."""
         if self.use_shift and self.state.n:
+            lo, hi = self.shift_boxes if self.shift_boxes is not None else (self._no_box, self._no_box)
+            nbox = lo.shape[0] if self.shift_boxes is not None else 0
             self.launcher.launch(shifting_displacement, self.state.n,
-                                 [self.ctl_i, self.ctl_f, self.state.velrho, self.shift_params, self.shift_array])
-            if self.shift_boxes is not None:
-                lo, hi = self.shift_boxes
-                self.launcher.launch(keep_shift_in_boxes, self.state.n,
-                                     [self.ctl_i, self.state.pos, lo, hi, lo.shape[0], self.shift_array])
+                                 [self.ctl_i, self.ctl_f, self.state.velrho, self.shift_params, self.state.pos, lo, hi,
+                                  nbox, self.shift_array])
 
     def _capture(self, ops: list) -> Any:
         """Capture a recorded step into a CUDA graph (None, and graphs off, if the capture fails)."""
