@@ -296,7 +296,7 @@ _UNSUPPORTED_DEFAULTS: dict[str, Any] = {
 }
 #: known keys with no effect on this engine (floating bodies absent, debug output, deprecated with a warning)
 _INERT = {"RigidAlgorithm", "FtPause", "FtIgnoreRadius", "FtSaveAce", "TimeOutExtra", "WrnPartsOut", "PartsOutMax",
-          "SaveExtraParts", "InOutMode"}  # InOutMode (deliver|compat) is read by solver.inout
+          "SaveExtraParts", "InOutMode", "InOutReleaseShift"}  # the InOut keys are read by solver.inout
 _PERIODIC_KEYS = ("XPeriodicIncY", "XPeriodicIncZ", "YPeriodicIncX", "YPeriodicIncZ", "ZPeriodicIncX",
                   "ZPeriodicIncY", "XYPeriodic", "XZPeriodic", "YZPeriodic")
 _OVERRIDE_ONLY = {"cflnumber", "CellMode"}
