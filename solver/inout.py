@@ -52,6 +52,7 @@ from solver.physics.profiles import (
     VEL_JET,
     VEL_POLY,
 )
+from solver.physics.shifting import ConfinedShifting, ShiftFull
 from solver.state import CF_T, INACTIVE_BIT, TYPE_FLUID, make_code
 
 log = logging.getLogger(__name__)
@@ -231,16 +232,17 @@ class InOutZones:
         self.n0 = n0
         self.extra_capacity = int(n0 * (1.0 + self.definition.memoryresize_size0) + 1.2 * released) + 64
 
-    def shift_regions(self, cfg) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Boxes (lo, hi) [m] where the core shifts the fluid of a run without shifting: for every inlet zone in
-        deliver mode, the zone's points swept ``release_shift`` dp downstream along its direction, widened by 2h
-        (empty in compat mode or with ``release_shift`` 0)."""
+    def shift_regions(self, cfg) -> ConfinedShifting | None:
+        """The release shifting the core applies in a run without shifting (DeliverOptions.release_shift): full
+        shifting, ShiftCoef -2, ShiftTFS 1.5 (2-D) / 2.75 (3-D), in one box per inlet zone in deliver mode (the
+        zone's points swept ``release_shift`` dp downstream along its direction, widened by 2h); None in compat
+        mode, with ``release_shift`` 0 or without inlets."""
         if self.mode != "deliver" or self.options.release_shift <= 0:
-            return []
+            return None
         self._prepare(cfg)
         c = cfg.constants
         depth = float(self.options.release_shift) * c.dp
-        out = []
+        boxes = []
         for z, g in zip(self.definition.zones, self.geoms, strict=True):
             if z.behaviour != "inlet" or len(g.points) == 0:
                 continue
@@ -249,8 +251,10 @@ class InOutZones:
             hi = pts.max(axis=0) + 2.0 * c.h
             if c.dim == 2:
                 lo[1], hi[1] = -1e30, 1e30
-            out.append((lo, hi))
-        return out
+            boxes.append((lo, hi))
+        if not boxes:
+            return None
+        return ConfinedShifting(ShiftFull, -2.0, 1.5 if c.dim == 2 else 2.75, boxes)
 
     # -- construction -------------------------------------------------------------------------------------------------
     @classmethod

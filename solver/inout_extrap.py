@@ -18,7 +18,8 @@ mode 3 "double" is computed in single precision too, which is stated in docs/INO
 # no `from __future__ import annotations`: Warp resolves kernel, func and struct annotations at definition time
 import warp as wp
 
-from solver.inout_kernels import OPT_RHO_KIND, OPT_VEL_KIND, ZoneArgs, buffer_zone, in_box, is_ordinary_fluid
+from solver.inout_kernels import OPT_RHO_KIND, OPT_VEL_KIND, ZoneArgs, buffer_zone, is_ordinary_fluid
+from solver.neighbours import in_any_box
 from solver.physics.profiles import RHO_EXTRAPOLATED, VEL_EXTRAPOLATED
 
 
@@ -33,13 +34,11 @@ def gather_near(pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), 
     if not is_ordinary_fluid(code[i]):
         return
     x = pos[i]
-    for k in range(nzones):
-        if in_box(x, gmin[k], gmax[k]):
-            slot = wp.atomic_add(count, 0, 1)
-            if slot < out_pos.shape[0]:
-                out_pos[slot] = wp.vec3(float(x[0]), float(x[1]), float(x[2]))
-                out_vr[slot] = velrho[i]
-            return
+    if in_any_box(x, gmin, gmax, nzones):
+        slot = wp.atomic_add(count, 0, 1)
+        if slot < out_pos.shape[0]:
+            out_pos[slot] = wp.vec3(float(x[0]), float(x[1]), float(x[2]))
+            out_vr[slot] = velrho[i]
 
 
 _CACHE: dict = {}

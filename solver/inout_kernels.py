@@ -15,6 +15,7 @@ Counters (per zone, int32, summed on the host every step) are the flow accountin
 
 import warp as wp
 
+from solver.neighbours import in_box
 from solver.physics.profiles import (
     RHO_CONSTANT,
     RHO_EXTRAPOLATED,
@@ -162,11 +163,6 @@ def zsurf_at(zones: ZoneArgs, k: int, x: wp.vec3d) -> float:
     ic = int(wp.round((s - m[0]) / m[1]))
     ic = wp.clamp(ic, 0, nc - 1)
     return zones.zs_cols[int(m[2]) + ic]
-
-
-@wp.func
-def in_box(x: wp.vec3d, lo: wp.vec3d, hi: wp.vec3d) -> bool:
-    return x[0] >= lo[0] and x[0] <= hi[0] and x[1] >= lo[1] and x[1] <= hi[1] and x[2] >= lo[2] and x[2] <= hi[2]
 
 
 @wp.kernel

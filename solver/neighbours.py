@@ -70,6 +70,21 @@ StencilUnit = wp.types.vector(length=10, dtype=wp.int32)
 
 
 @wp.func
+def in_box(x: wp.vec3d, lo: wp.vec3d, hi: wp.vec3d) -> bool:
+    """Whether x lies in the axis-aligned box [lo, hi] (faces included)."""
+    return x[0] >= lo[0] and x[0] <= hi[0] and x[1] >= lo[1] and x[1] <= hi[1] and x[2] >= lo[2] and x[2] <= hi[2]
+
+
+@wp.func
+def in_any_box(x: wp.vec3d, lo: wp.array(dtype=wp.vec3d), hi: wp.array(dtype=wp.vec3d), nbox: int) -> bool:
+    """Whether x lies in one of the first nbox boxes [lo[k], hi[k]]."""
+    for k in range(nbox):
+        if in_box(x, lo[k], hi[k]):
+            return True
+    return False
+
+
+@wp.func
 def cell_of(grid: Grid, pos: wp.vec3d) -> wp.vec3i:
     """Cell indices of a position, clamped to the grid (positions outside are excluded before they matter)."""
     cx = int(wp.floor((pos[0] - grid.dmin[0]) / grid.scelld[0]))

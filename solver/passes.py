@@ -17,8 +17,8 @@ import warp as wp
 
 from formats.errors import ConfigError
 
-from .neighbours import (Grid, cell_corner, cell_of, stencil_unit, unit_first_split, unit_frame, unit_frame_at,
-                         unit_next_split)
+from .neighbours import (Grid, cell_corner, cell_of, in_any_box, stencil_unit, unit_first_split, unit_frame,
+                         unit_frame_at, unit_next_split)
 from .loads import load_vec4, recip_once
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
@@ -326,17 +326,6 @@ def prepare_interaction(grid: Grid, pos: wp.array(dtype=wp.vec3d), velrho: wp.ar
     corner = cell_corner(grid, cell_of(grid, p))
     posl[i] = wp.vec4(float(p[0] - corner[0]), float(p[1] - corner[1]), float(p[2] - corner[2]),
                       tait_pressure(velrho[i][3], ep))
-
-
-@wp.func
-def in_any_box(x: wp.vec3d, lo: wp.array(dtype=wp.vec3d), hi: wp.array(dtype=wp.vec3d), nbox: int) -> bool:
-    """Whether x lies in one of the first nbox axis-aligned boxes [lo[k], hi[k]]."""
-    for k in range(nbox):
-        a = lo[k]
-        b = hi[k]
-        if x[0] >= a[0] and x[0] <= b[0] and x[1] >= a[1] and x[1] <= b[1] and x[2] >= a[2] and x[2] <= b[2]:
-            return True
-    return False
 
 
 @wp.kernel

@@ -39,7 +39,7 @@ from .passes import (
 from .periodic import resolve_domain
 from .physics.ddt import DdtParams
 from .physics.eos import Tait
-from .physics.shifting import ShiftFull, ShiftParams
+from .physics.shifting import ShiftParams
 from .physics.viscosity import ViscoParams
 from .state import (
     CF_DT,
@@ -220,14 +220,13 @@ class Simulation:
         shifting, shift_coef, shift_tfs = config.shifting_option, config.shift_coef, config.shift_tfs
         #: boxes that confine the shifting of a run without its own (the zones' release regions), or None
         self.shift_boxes = None
-        if not shifting.enabled:
-            boxes = [b for z in self.zones if hasattr(z, "shift_regions") for b in z.shift_regions(config)]
-            if boxes:
-                shifting, shift_coef, shift_tfs = ShiftFull, -2.0, (1.5 if c.dim == 2 else 2.75)
-                self.shift_boxes = (wp.array([wp.vec3d(*lo) for lo, _ in boxes], dtype=wp.vec3d, device=self.device),
-                                    wp.array([wp.vec3d(*hi) for _, hi in boxes], dtype=wp.vec3d, device=self.device))
-                log.info("shifting (full, coef -2, TFS %g) confined to %d inlet release region(s)", shift_tfs,
-                         len(boxes))
+        confined = None if shifting.enabled else next(
+            (r for z in self.zones if hasattr(z, "shift_regions") and (r := z.shift_regions(config)) is not None), None)
+        if confined is not None:
+            shifting, shift_coef, shift_tfs = confined.option, confined.coef, confined.tfs
+            lo, hi = (np.array([b[k] for b in confined.boxes], dtype=np.float64) for k in (0, 1))
+            self.shift_boxes = (wp.array(lo, dtype=wp.vec3d, device=self.device),
+                                wp.array(hi, dtype=wp.vec3d, device=self.device))
         options = config.state_options() | ({"shifting"} if shifting.enabled else set())
         self.state = st = ParticleState(capacity, options, self.device)
         st.n = n

@@ -93,3 +93,15 @@ class ShiftFull:
 
 #: XML ``Shifting`` value -> option class (4, advanced shifting, is rejected by config as "not supported yet")
 SHIFTING = {0: NoShifting, 1: ShiftNoBound, 2: ShiftNoFixed, 3: ShiftFull}
+
+
+class ConfinedShifting:
+    """A zone's request for shifting in a run that has none of its own: the option class, ShiftCoef and ShiftTFS
+    to use, and the boxes (lo, hi) [m] outside which the fluid is not shifted (the shifting pass confines it)."""
+
+    def __init__(self, option: type, coef: float, tfs: float, boxes: list) -> None:
+        self.option = option
+        self.coef = float(coef)
+        self.tfs = float(tfs)
+        self.boxes = list(boxes)
+

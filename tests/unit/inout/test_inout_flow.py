@@ -161,7 +161,7 @@ def test_one_cell_sort_per_step_with_zones(device):
     calls = []
     real_sort = sim.sort
     sim.sort = lambda step_end=True: (calls.append(step_end), real_sort(step_end))
-    sim._recorded = None  # record the step again with the counting sort
+    sim.invalidate()  # record the step again with the counting sort
     for _ in range(3):
         sim.step()
     assert calls == [True, True, True], calls
