@@ -16,8 +16,9 @@
 #   sass                  SASS (cuobjdump) of the newest force-pass module in Warp's kernel cache: run it right after
 #                         the spheric stage whose kernel it should show
 #   pump:DP:TMAX          examples/pump_station_outlet at dp DP to TMAX s on the GPU, then flowtool/velplanes/analyse
-#   pumpprof:DP:TMAX[:base]  the pump case's solver alone under cProfile (host time per call: launches, device reads);
-#                         with :base the solver and formats of scratch_dev/base (A/B); PUMP_PROFILE=0 runs it plain
+#   pumpprof:DP:TMAX[:base|:norelease]  the pump case's solver alone under cProfile (host time per call: launches,
+#                         device reads); :base the solver and formats of scratch_dev/base (A/B), :norelease the case
+#                         with InOutReleaseShift 0 (the release shifting's cost); PUMP_PROFILE=0 runs it plain
 # SPHERIC_ARGS adds options to the spheric runs (e.g. "--warmup 5 --reps 3" for a very large case).
 # Every stage's log and JSON go to $RES (default /tmp/res); `pack` tars $RES into $OUT/results_<N>.tgz.
 set -u
@@ -140,10 +141,16 @@ PY
           && python3 -m gencase.cli PumpStation_Def out/PumpStation -dp:"$dp" > "$RES/log_${tag}_gencase.txt" 2>&1)
       fi
       solver_path=$PYTHONPATH; [ "${which:-}" = base ] && solver_path=$ROOT/scratch_dev/base:$PYTHONPATH
+      case_name=out/PumpStation
+      if [ "${which:-}" = norelease ]; then  # the same case without the deliver-mode release shifting
+        mkdir -p "$d/norelease" && cp "$d/out/PumpStation.bi4" "$d/norelease/" && sed 's#<parameters>#<parameters><parameter key="InOutReleaseShift" value="0" />#' \
+          "$d/out/PumpStation.xml" > "$d/norelease/PumpStation.xml"; case_name=norelease/PumpStation
+      fi
       prof=(-m cProfile -o "$RES/$tag.prof"); [ "${PUMP_PROFILE:-1}" = 0 ] && prof=()
       rm -rf "$d/run"
       (cd "$d" && PYTHONPATH=$solver_path timeout ${PUMP_TIMEOUT:-400} python3 "${prof[@]}" -m solver.cli -gpu \
-        out/PumpStation run -tmax:"$tmax" -tout:"$tmax" > "$RES/log_$tag.txt" 2>&1)
+        "$case_name" run -tmax:"$tmax" -tout:"$tmax" > "$RES/log_$tag.txt" 2>&1)
+      grep -E "release shifting" "$d/run/Run.out" 2>/dev/null
       grep -E "Steps|Time per step|Particles" "$d/run/Run.out" 2>/dev/null | tail -3
       [ -f "$RES/$tag.prof" ] && python3 -c "import pstats,sys; p=pstats.Stats(sys.argv[1]); p.sort_stats('tottime').print_stats(12); p.sort_stats('cumulative').print_stats(25)" \
         "$RES/$tag.prof" 2>&1 | grep -v "^$" | cut -c1-150 | head -50 ;;
