@@ -43,6 +43,7 @@ from formats.inoutxml import (
 from formats.units import m3s_to_lps
 from solver import inout_kernels as K
 from solver.inout_extrap import extrapolate_kernel, gather_near, gauge_kernel
+from solver.launch import LaunchCache
 from solver.physics.profiles import (
     RHO_CONSTANT,
     RHO_EXTRAPOLATED,
@@ -482,6 +483,10 @@ class InOutZones:
 
     def _build_device_arrays(self, st) -> None:
         dev = st.device
+        #: the per-step launches, recorded once (solver.launch.LaunchCache: ~40 us of Python saved per launch)
+        self.launches = LaunchCache(dev)
+        #: the imposed-speed rows last copied to ``za.coef`` (host)
+        self._coef_rows: np.ndarray | None = None
         zones = self.definition.zones
         nz = len(zones)
         opt = np.zeros((nz, K.N_OPT), np.int32)
@@ -624,7 +629,9 @@ class InOutZones:
                 c = c * (1.0 + f.eps)
             rows[z.index, :3] = c
             rows[z.index, 3] = zs if math.isfinite(zs) else ZSURF_UNDEFINED
-        self.za.coef.assign(rows)
+        if self._coef_rows is None or not np.array_equal(rows, self._coef_rows):  # a copy to the device only on change
+            self.za.coef.assign(rows)
+            self._coef_rows = rows
         if self.grid_size:
             vals = np.concatenate([z.velocity.grid.at(t).ravel() for z in self.definition.zones
                                    if z.velocity.grid is not None]).astype(np.float32)
@@ -659,18 +666,16 @@ class InOutZones:
             return
         dt = t_new - self.t
         st = self._state(sim)
-        dev = st.device
         n = st.n
-        wp.launch(K.move_buffer, dim=max(n, 1), inputs=[st.pos, st.velrho, st.code, n, float(dt), self.za], device=dev)
+        self.launches.launch(K.move_buffer, max(n, 1), [st.pos, st.velrho, st.code, n, float(dt), self.za])
         nbuf = self._buffer_count_estimate()
         self._ensure_capacity(sim, n + nbuf)
         st = self._state(sim)
         self._update_coefs(t_new, st)
         self.za.counters.zero_()
         self.za.newcount.zero_()
-        wp.launch(K.classify, dim=max(n, 1),
-                  inputs=[st.pos, st.velrho, st.code, st.idp, n, st.capacity, self.next_id, self.rho0, self.za],
-                  device=dev)
+        self.launches.launch(K.classify, max(n, 1),
+                             [st.pos, st.velrho, st.code, st.idp, n, st.capacity, self.next_id, self.rho0, self.za])
         self._advanced_refill(st, n)
         counts = self.za.counters.numpy()
         new = int(self.za.newcount.numpy()[0])
@@ -719,25 +724,23 @@ class InOutZones:
     def _refresh(self, sim) -> None:
         """Impose buffer velocity and density (analytic kinds, then ghost-node extrapolation)."""
         st = self._state(sim)
-        dev = st.device
         n = st.n
-        wp.launch(K.refresh_buffer, dim=max(n, 1),
-                  inputs=[st.pos, st.velrho, st.code, n, self.rho0, self.coef_hydro, self.inv_gamma, self.za],
-                  device=dev)
+        self.launches.launch(K.refresh_buffer, max(n, 1),
+                             [st.pos, st.velrho, st.code, n, self.rho0, self.coef_hydro, self.inv_gamma, self.za])
         if self.needs_extrap or self.gauge_points is not None:
             self._extrapolate(st)
         if st.has("velrho_m1"):
             # Verlet keeps (u, rho) of buffer particles in its n-1 copy too (inout.md 2.3 step 7.5)
-            wp.launch(K.copy_buffer_velrho, dim=max(n, 1), inputs=[st.code, st.velrho, st.velrho_m1, n], device=dev)
+            self.launches.launch(K.copy_buffer_velrho, max(n, 1), [st.code, st.velrho, st.velrho_m1, n])
 
     def _extrapolate(self, st) -> None:
         dev = st.device
         n = st.n
         while True:
             self.near_count.zero_()
-            wp.launch(gather_near, dim=max(n, 1),
-                      inputs=[st.pos, st.velrho, st.code, n, self.gmin, self.gmax, len(self.geoms), self.near_pos,
-                              self.near_vr, self.near_count], device=dev)
+            self.launches.launch(gather_near, max(n, 1), [st.pos, st.velrho, st.code, n, self.gmin, self.gmax,
+                                                          len(self.geoms), self.near_pos, self.near_vr,
+                                                          self.near_count])
             cnt = int(self.near_count.numpy()[0])
             if cnt <= self.near_cap:
                 break
@@ -751,10 +754,10 @@ class InOutZones:
             self._measure_zsurf()
         if not self.needs_extrap:
             return
-        wp.launch(self.extrap, dim=max(n, 1),
-                  inputs=[st.pos, st.velrho, st.code, n, self.za, self.grid.id, self.near_pos, self.near_vr,
-                          self.kparams, float(self.kernel_size), float(self.mass), float(self.definition.determlimit)],
-                  device=dev)
+        self.launches.launch(self.extrap, max(n, 1),
+                             [st.pos, st.velrho, st.code, n, self.za, self.grid.id, self.near_pos, self.near_vr,
+                              self.kparams, float(self.kernel_size), float(self.mass),
+                              float(self.definition.determlimit)])
 
     # -- advanced refilling (inout.md 2.3 step 4) ---------------------------------------------------------------------
     def _build_advanced(self, dev) -> None:
@@ -783,9 +786,8 @@ class InOutZones:
         dev = st.device
         while True:
             self.adv_count.zero_()
-            wp.launch(K.gather_advanced, dim=max(n, 1),
-                      inputs=[st.pos, st.code, n, self.za, self.adv_buf_pos, self.adv_buf_zone, self.adv_count],
-                      device=dev)
+            self.launches.launch(K.gather_advanced, max(n, 1), [st.pos, st.code, n, self.za, self.adv_buf_pos,
+                                                                self.adv_buf_zone, self.adv_count])
             nbuf = int(self.adv_count.numpy()[0])
             if nbuf <= self.adv_cap:
                 break
@@ -793,10 +795,10 @@ class InOutZones:
             self.adv_buf_pos = wp.zeros(self.adv_cap, dtype=wp.vec3d, device=dev)
             self.adv_buf_zone = wp.zeros(self.adv_cap, dtype=wp.int32, device=dev)
         fluid_code = int(make_code(np.array([TYPE_FLUID]))[0])
-        wp.launch(K.advanced_refill, dim=self.adv_points.shape[0],
-                  inputs=[self.adv_points, self.adv_zone, self.adv_buf_pos, self.adv_buf_zone, nbuf, float(self.dp),
-                          st.pos, st.velrho, st.code, st.idp, n, st.capacity, self.next_id, self.rho0,
-                          wp.uint32(fluid_code), self.za], device=dev)
+        self.launches.launch(K.advanced_refill, self.adv_points.shape[0],
+                             [self.adv_points, self.adv_zone, self.adv_buf_pos, self.adv_buf_zone, nbuf,
+                              float(self.dp), st.pos, st.velrho, st.code, st.idp, n, st.capacity, self.next_id,
+                              self.rho0, fluid_code, self.za])
 
     # -- calculated zsurf (inout.md 2.7) --------------------------------------------------------------------------------
     def _build_gauges(self, dev) -> None:
@@ -854,9 +856,9 @@ class InOutZones:
         each column after having been above it (linear interpolation); wet column -> top, dry -> zsurfmin. In 3-D
         each particle uses the level of the nearest column (non-uniform zsurf, as DualSPHysics); the mean over the
         columns is the zone's reported zsurf (and its uniform value in 2-D)."""
-        wp.launch(self.gauge, dim=self.gauge_points.shape[0],
-                  inputs=[self.gauge_points, self.grid.id, self.near_pos, self.near_vr, self.kparams,
-                          float(self.kernel_size), float(self.mass), self.gauge_out], device=self.gauge_out.device)
+        self.launches.launch(self.gauge, self.gauge_points.shape[0],
+                             [self.gauge_points, self.grid.id, self.near_pos, self.near_vr, self.kparams,
+                              float(self.kernel_size), float(self.mass), self.gauge_out])
         vals = self.gauge_out.numpy()
         thr = 0.4 if self.dim == 2 else 0.5
         for k, sl in enumerate(self.gauge_slices):
@@ -964,6 +966,7 @@ class InOutZones:
             f.zsurf = float(fr["zsurf"])
             f.target = None if fr["target"] is None else float(fr["target"])
         self.za.coef.assign(np.asarray(r["coef"], np.float32).reshape(-1, 4))
+        self._coef_rows = None
         self.za.grid_vals.assign(np.asarray(r["grid_vals"], np.float32))
         if r["zsurf_measured"] and getattr(self, "zsurf_measured", None) is not None:
             self.zsurf_measured = [None if v is None else float(v) for v in r["zsurf_measured"]]

@@ -154,6 +154,17 @@ class Snapshot:
     extra: dict[str, np.ndarray] = field(default_factory=dict)
 
 
+@dataclass
+class _Record:
+    """Recorded launches (solver.launch) valid for ``key`` (the particle count, ...), with their CUDA graph once
+    captured and the number of times they have run."""
+
+    key: Any
+    ops: list
+    graph: Any = None
+    uses: int = 0
+
+
 def particle_types(idp: np.ndarray, config: SolverConfig) -> np.ndarray:
     """Particle type (0 fixed, 1 moving, 2 floating, 3 fluid) from the id ranges of the case (DualSPHysics B.8)."""
     p = config.particles
@@ -288,10 +299,14 @@ class Simulation:
         self._tau = st.tau if st.has("tau") else dummy6
         self._tau_new = st.tau_new if st.has("tau_new") else dummy6
         self.launcher = Launcher(self.device)
-        self._recorded: tuple[int, list, Any] | None = None
-        self._sort_record: tuple[tuple[int, bool], list] | None = None
-        #: capture each step into a CUDA graph (CUDA only; off with zones, whose particle count changes often)
-        self.use_graph = not self.zones
+        self._recorded: _Record | None = None
+        self._sort_record: _Record | None = None
+        #: capture the recorded step (and a zone's re-sort) into CUDA graphs (CUDA only)
+        self.use_graph = True
+        #: replays of a record before it is captured: 0 without zones; with zones 1, since their particle count may
+        #: change from one step to the next (an inlet releases a layer every ~dp / v), and a graph captured for one
+        #: step would cost more than it saves
+        self.graph_after = 1 if self.zones else 0
         self.neighbours = CellSort(st, self.cells, self.ctl_i,
                                    diagnostics.min_fluid_count(config.min_fluid_stop, self.nfluid_initial),
                                    self.launcher)
@@ -335,9 +350,9 @@ class Simulation:
             self._sort_launches(step_end)
             return
         key = (self.state.n, step_end)
-        if self._sort_record is None or self._sort_record[0] != key:
-            self._sort_record = (key, self.launcher.record(lambda: self._sort_launches(step_end)))
-        replay(self._sort_record[1])
+        if self._sort_record is None or self._sort_record.key != key:
+            self._sort_record = _Record(key, self.launcher.record(lambda: self._sort_launches(step_end)))
+        self._run_record(self._sort_record)
 
     def end_step_sort(self) -> None:
         """The step's closing sort, left to the zone that re-sorts after the step when there is one (one sort per
@@ -374,6 +389,16 @@ class Simulation:
                                  [self.ctl_i, self.ctl_f, self.state.velrho, self.shift_params, self.state.pos, lo, hi,
                                   nbox, self.shift_array])
 
+    def _run_record(self, rec: _Record) -> None:
+        """Run a record: from its CUDA graph, captured once it has been replayed ``graph_after`` times, or replayed."""
+        if rec.graph is None and rec.uses >= self.graph_after and self.use_graph and self.device.is_cuda:
+            rec.graph = self._capture(rec.ops)
+        rec.uses += 1
+        if rec.graph is not None:
+            wp.capture_launch(rec.graph)
+        else:
+            replay(rec.ops)
+
     def _capture(self, ops: list) -> Any:
         """Capture a recorded step into a CUDA graph (None, and graphs off, if the capture fails)."""
         try:
@@ -395,15 +420,9 @@ class Simulation:
         for z in self._hooks_before:
             z.before_step(self, self.dt_array)
         n = self.state.n
-        if self._recorded is None or self._recorded[0] != n:
-            self._recorded = (n, self.launcher.record(self.integrator.step), None)
-            if self.use_graph and self.device.is_cuda:
-                self._recorded = (n, self._recorded[1], self._capture(self._recorded[1]))
-        graph = self._recorded[2]
-        if graph is not None:
-            wp.capture_launch(graph)
-        else:
-            replay(self._recorded[1])
+        if self._recorded is None or self._recorded.key != n:
+            self._recorded = _Record(n, self.launcher.record(self.integrator.step))
+        self._run_record(self._recorded)
         for z in self._hooks_after:
             z.after_step(self, self.dt_array)
 

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import warp as wp
 from inout_cases import duct, parse, pipe_tank, zone_text
 
 from solver.inout import DeliverOptions, InOutZones
@@ -173,6 +174,34 @@ def _duct_sim(device, mode="deliver", options=None, params=None):
             + zone_text(g["xout"], g["z0"], g["z1"], -1, '<velocity v="-0.5"/>', treat=1, rhop=2))
     zones = InOutZones(parse(text), mode=mode, config=cfg, options=options)
     return Simulation(cfg, init, device, zones=[zones]), cfg
+
+
+def test_cuda_graphs_with_zones_match_plain_replay(device):
+    """With zones the step and the zones' re-sort run from CUDA graphs once a record is reused (a record lives while
+    the particle count is unchanged): the result is bit-identical to replaying the launches, and on CUDA graphs are
+    actually captured (the duct's outlet removes and its inlet releases particles, so records change under way)."""
+    runs = []
+    for use_graph in (True, False):
+        sim, _ = _duct_sim(device)
+        sim.use_graph = use_graph
+        captured = []
+        real_capture = sim._capture
+        sim._capture = lambda ops: (captured.append(len(ops)), real_capture(ops))[1]
+        counts = set()
+        for _ in range(120):  # the inlet releases a column twice in these 120 steps
+            sim.step()
+            counts.add(sim.state.n)
+        assert len(counts) >= 3, counts
+        st = sim.state
+        idp = st.download("idp", 0, st.n)
+        o = np.argsort(idp)
+        runs.append((idp[o], st.download("pos", 0, st.n)[o], st.download("velrho", 0, st.n)[o], captured))
+    (ia, pa, va, cap), (ib, pb, vb, cap_off) = runs
+    np.testing.assert_array_equal(ia, ib)
+    np.testing.assert_array_equal(pa, pb)
+    np.testing.assert_array_equal(va, vb)
+    assert not cap_off
+    assert bool(cap) == wp.get_device(device).is_cuda, cap
 
 
 def test_release_shifting_confined_to_the_inlet(device):
