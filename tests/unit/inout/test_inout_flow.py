@@ -176,7 +176,7 @@ def _duct_sim(device, mode="deliver", options=None, params=None):
     return Simulation(cfg, init, device, zones=[zones]), cfg
 
 
-def test_cuda_graphs_with_zones_match_plain_replay(device):
+def test_step_graphs_with_zones_match_plain_replay(device):
     """With zones the step and the zones' re-sort run from CUDA graphs once a record is reused (a record lives while
     the particle count is unchanged): the result is bit-identical to replaying the launches, and on CUDA graphs are
     actually captured (the duct's outlet removes and its inlet releases particles, so records change under way)."""
