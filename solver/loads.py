@@ -26,7 +26,6 @@ _LOAD_VEC4 = """
 @wp.func_native(_LOAD_VEC4)
 def load_vec4(arr: wp.array(dtype=wp.vec4), i: int) -> wp.vec4:
     """``arr[i]`` of a contiguous array, 0 <= i < len(arr) (one 128-bit read-only load on CUDA)."""
-    ...
 
 
 _LOAD_I32 = """
@@ -41,7 +40,6 @@ _LOAD_I32 = """
 @wp.func_native(_LOAD_I32)
 def load_i32(arr: wp.array(dtype=wp.int32), i: int) -> int:
     """``arr[i]`` of a contiguous int32 array, 0 <= i < len(arr) (the cell-begin array: six loads per stencil row)."""
-    ...
 
 
 def check_contiguous(*arrays: wp.array) -> None:
@@ -69,4 +67,3 @@ _RECIP_ONCE = """
 def recip_once(x: float) -> float:
     """1/x computed where it is written, once: NVRTC otherwise recomputes a particle's 1/rho_a inside the neighbour
     loop at every neighbour (a special-function op each) instead of keeping it in a register."""
-    ...

@@ -17,9 +17,18 @@ import warp as wp
 
 from formats.errors import ConfigError
 
-from .neighbours import (Grid, cell_corner, cell_of, in_any_box, stencil_unit, unit_first_split, unit_frame,
-                         unit_frame_at, unit_next_split)
 from .loads import load_vec4, recip_once
+from .neighbours import (
+    Grid,
+    cell_corner,
+    cell_of,
+    in_any_box,
+    stencil_unit,
+    unit_first_split,
+    unit_frame,
+    unit_frame_at,
+    unit_next_split,
+)
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
 from .physics.shifting import ShiftParams, shift_displacement
