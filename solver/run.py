@@ -352,7 +352,8 @@ class Simulation:
         key = (self.state.n, step_end)
         if self._sort_record is None or self._sort_record.key != key:
             self._sort_record = _Record(key, self.launcher.record(lambda: self._sort_launches(step_end)))
-        self._run_record(self._sort_record)
+        # a graph pays off only for the zones' re-sort after every step (else: the first sort, PARTs with exclusions)
+        self._run_record(self._sort_record, graph=getattr(self, "zone_resorts", False))
 
     def end_step_sort(self) -> None:
         """The step's closing sort, left to the zone that re-sorts after the step when there is one (one sort per
@@ -389,9 +390,11 @@ class Simulation:
                                  [self.ctl_i, self.ctl_f, self.state.velrho, self.shift_params, self.state.pos, lo, hi,
                                   nbox, self.shift_array])
 
-    def _run_record(self, rec: _Record) -> None:
-        """Run a record: from its CUDA graph, captured once it has been replayed ``graph_after`` times, or replayed."""
-        if rec.graph is None and rec.uses >= self.graph_after and self.use_graph and self.device.is_cuda:
+    def _run_record(self, rec: _Record, graph: bool = True) -> None:
+        """Run a record: from its CUDA graph, captured once it has been replayed ``graph_after`` times (``graph``:
+        whether this record may have one), or replayed."""
+        if (graph and rec.graph is None and rec.uses >= self.graph_after and self.use_graph
+                and self.device.is_cuda):
             rec.graph = self._capture(rec.ops)
         rec.uses += 1
         if rec.graph is not None:
