@@ -12,7 +12,7 @@
 #   sphericrun:DP:TMAX:TOUT  SPHERIC Test 2 through the command line (warpsph -gpu) to TMAX s, PARTs every TOUT s,
 #                         continuing (-partbegin) from the last PART of this machine's previous sphericrun call at
 #                         the same dp: a whole 4 s that needs more than one 10-minute call, e.g. at dp 0.006
-#                         sphericrun:0.006:1:1, then sphericrun:0.006:2:1, ... (Run.out of every piece in $RES)
+#                         sphericrun:0.006:1.5:0.25, then sphericrun:0.006:2.9:0.25, ... (Run.out of every piece in $RES)
 #   sass                  SASS (cuobjdump) of the newest force-pass module in Warp's kernel cache: run it right after
 #                         the spheric stage whose kernel it should show
 #   pump:DP:TMAX          examples/pump_station_outlet at dp DP to TMAX s on the GPU, then flowtool/velplanes/analyse
