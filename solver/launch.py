@@ -85,6 +85,7 @@ class LaunchCache:
         rec = self._cmds.get(kernel)
         if rec is None or rec[0] != key:
             cmd = wp.launch(kernel, dim=dim, inputs=inputs, device=self.device, record_cmd=True)
+            # the inputs are kept: an argument freed while its record lives could hand its id() to a new array
             self._cmds[kernel] = (key, list(inputs), cmd)
         else:
             _, old, cmd = rec
