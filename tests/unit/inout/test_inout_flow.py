@@ -186,7 +186,7 @@ def test_step_graphs_with_zones_match_plain_replay(device):
         sim.use_graph = use_graph
         captured = []
         real_capture = sim._capture
-        sim._capture = lambda ops: (captured.append(len(ops)), real_capture(ops))[1]
+        sim._capture = lambda ops, c=captured, f=real_capture: (c.append(len(ops)), f(ops))[1]
         counts = set()
         for _ in range(120):  # the inlet releases a column twice in these 120 steps
             sim.step()
