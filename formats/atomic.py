@@ -18,7 +18,7 @@ from typing import IO, Any
 
 from .errors import WriteError
 
-__all__ = ["atomic_write", "atomic_path", "make_dirs", "remove_created", "OutputDir"]
+__all__ = ["OutputDir", "atomic_path", "atomic_write", "make_dirs", "remove_created"]
 
 
 @contextlib.contextmanager

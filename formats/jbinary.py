@@ -27,25 +27,25 @@ from .atomic import atomic_write
 from .errors import CorruptFileError, FormatError, ReadError, WriteError, reading
 
 __all__ = [
-    "JType",
-    "Value",
-    "Array",
-    "Item",
-    "ContentError",
-    "FileHeader",
+    "DEFAULT_FMTDOUBLE",
+    "DEFAULT_FMTFLOAT",
     "HEADER_SIZE",
     "SI64_THRESHOLD",
-    "DEFAULT_FMTFLOAT",
-    "DEFAULT_FMTDOUBLE",
-    "read",
-    "write",
-    "read_list",
+    "Array",
+    "ContentError",
+    "FileHeader",
+    "Item",
+    "JType",
+    "Value",
     "append",
-    "to_bytes",
     "from_bytes",
     "list_from_bytes",
+    "read",
     "read_header",
+    "read_list",
+    "to_bytes",
     "tree_size",
+    "write",
 ]
 
 HEADER_SIZE = 64
@@ -602,8 +602,7 @@ def append(path: str | os.PathLike, item: Item, code: str | None = None, visible
     with f:
         end = f.seek(0, os.SEEK_END)
         try:
-            for chunk in _iter_record(item, visible_only, mode):
-                f.write(chunk)
+            f.writelines(_iter_record(item, visible_only, mode))
             f.flush()
         except BaseException:
             f.truncate(end)

@@ -12,7 +12,7 @@ from typing import Any
 from . import casexml, jbinary, partdata, vtk
 from .errors import ReadError
 
-__all__ = ["Format", "FORMATS", "register_format", "format_of", "read"]
+__all__ = ["FORMATS", "Format", "format_of", "read", "register_format"]
 
 
 @dataclass(frozen=True)

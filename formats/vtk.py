@@ -19,7 +19,7 @@ import numpy as np
 from .atomic import atomic_path
 from .errors import WriteError
 
-__all__ = ["write_points", "write_mesh", "read"]
+__all__ = ["read", "write_mesh", "write_points"]
 
 #: dtypes legacy VTK stores (others are converted: bool -> uint8, float16 -> float32)
 _VTK_DTYPES = {np.dtype(t) for t in ("uint8", "int8", "uint16", "int16", "uint32", "int32", "uint64", "int64",

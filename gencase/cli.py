@@ -13,8 +13,18 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
-from formats.dsph_args import Bool01, Flag, Float, IncludeExclude, Int, OptionSpec, Positional, Text
-from formats.dsph_args import help_text, parse_dsph_args
+from formats.dsph_args import (
+    Bool01,
+    Flag,
+    Float,
+    IncludeExclude,
+    Int,
+    OptionSpec,
+    Positional,
+    Text,
+    help_text,
+    parse_dsph_args,
+)
 from formats.errors import ConfigError, ToolchainError
 
 from . import DEFAULT_SAVE, run

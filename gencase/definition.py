@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import copy
 import re
-from importlib import resources
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import numpy as np

@@ -445,7 +445,7 @@ class Evaluator:
                     value: Value = self.interpolate(raw, elem, name)
                 else:
                     expr = raw.strip()
-                    value = self.evaluate(expr[1:] if expr.startswith("#") else expr, elem, name)
+                    value = self.evaluate(expr.removeprefix("#"), elem, name)
                 if low.startswith("set"):
                     self.assign(name, value, elem)
                 else:
@@ -713,10 +713,10 @@ class Evaluator:
         if isinstance(lat, tuple) and len(lat) == 2:
             dp, pmin = lat
         else:
-            dp = getattr(lat, "dp")
+            dp = lat.dp
             pmin = getattr(lat, "origin", None)  # the node (0,0,0): pointmin, moved onto the pointref grid
             if pmin is None:
-                pmin = getattr(lat, "pointmin")
+                pmin = lat.pointmin
         return float(dp), np.asarray(pmin, dtype=np.float64)
 
 

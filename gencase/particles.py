@@ -22,7 +22,6 @@ if TYPE_CHECKING:  # definition.py imports this module
 
 __all__ = [
     "BOUND_TYPES",
-    "apply_initials",
     "FIXED",
     "FLOATING",
     "FLUID",
@@ -31,6 +30,7 @@ __all__ = [
     "Block",
     "MkConfig",
     "ParticleSet",
+    "apply_initials",
     "build_particles",
     "floating_bodies",
 ]

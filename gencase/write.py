@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
-from formats import partdata
+from formats import partdata, vtk
 from formats.atomic import OutputDir, atomic_write
 from formats.casexml import (
     FloatingData,
@@ -32,7 +32,6 @@ from formats.casexml import (
     particles_element,
     tinyxml_string,
 )
-from formats import vtk
 from formats.errors import CaseError, WriteError
 
 from .constants import CaseConstants
@@ -290,7 +289,7 @@ def particle_summary(pset: ParticleSet) -> list[str]:
 
 def constants_log(c: CaseConstants) -> list[str]:
     """GenCase's lines on depth, speeds and coefh."""
-    auto = lambda flag: "automatic" if flag else "fixed"  # noqa: E731
+    auto = lambda flag: "automatic" if flag else "fixed"
     lines = [
         f"Maximum depth: {c.hswl:g} ({auto(c.hswl_auto)})",
         f"Speed of system: {c.speedsystem:g} ({auto(c.speedsystem_auto)})",

@@ -18,7 +18,7 @@ from postproc.planes import PlaneResult
 __all__ = ["plot_plane"]
 
 
-def _pyplot():  # noqa: ANN202 - matplotlib module
+def _pyplot():
     try:
         import matplotlib
 

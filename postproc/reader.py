@@ -176,7 +176,7 @@ class PartOut:
 # ---------------------------------------------------------------------------------------------------------------------
 
 
-def _guard(path: Path, fn, *args):  # noqa: ANN001, ANN202 - small adapter
+def _guard(path: Path, fn, *args):
     """Call a formats.partdata reader, turning low-level failures into ReadError/CorruptFileError with the path."""
     if not path.is_file():
         raise ReadError(f"{path}: file not found")

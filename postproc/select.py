@@ -13,7 +13,7 @@ from postproc.reader import TYPE_CODES
 if TYPE_CHECKING:
     from postproc.reader import Part
 
-__all__ = ["particle_mask", "type_codes", "box_mask"]
+__all__ = ["box_mask", "particle_mask", "type_codes"]
 
 
 def type_codes(types: Iterable[str]) -> np.ndarray:

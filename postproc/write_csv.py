@@ -40,7 +40,7 @@ def csv_separator(csvsep: bool | int) -> str:
     return "," if int(csvsep) else ";"
 
 
-def fmt_num(v: float | int) -> str:
+def fmt_num(v: float) -> str:
     """Format a number compactly (``%.7g``; integers as integers) for tables and MeasureTool files."""
     if isinstance(v, int | np.integer):
         return str(int(v))

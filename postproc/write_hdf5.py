@@ -35,7 +35,7 @@ HDF5_VARS = {"idp": ("idp", ""), "pos": ("pos", "m"), "vel": ("vel", "m/s"), "rh
              "mass": ("mass", "kg")}
 
 
-def _h5py():  # noqa: ANN202 - module
+def _h5py():
     try:
         import h5py
     except ImportError as exc:  # pragma: no cover - h5py is a declared dependency

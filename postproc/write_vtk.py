@@ -15,7 +15,7 @@ import numpy as np
 
 from formats import vtk
 
-__all__ = ["write_points_vtk", "write_mesh_vtk"]
+__all__ = ["write_mesh_vtk", "write_points_vtk"]
 
 
 def write_points_vtk(path: str | os.PathLike, points: np.ndarray, point_data: Mapping[str, np.ndarray],

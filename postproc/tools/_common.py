@@ -24,28 +24,28 @@ from formats.dsph_args import (
     Int,
     IntRanges,
     OptionSpec,
-    Path as PathKind,
     Tuple,
     help_text,
     onlytype_kind,
     parse_dsph_args,
 )
+from formats.dsph_args import Path as PathKind
 from formats.errors import ConfigError, ReadError, ToolchainError, WriteError
 from postproc.reader import CaseMeta, Part, _progress, check_range, list_parts, read_case_meta, read_part
 from postproc.select import particle_mask
 
 __all__ = [
     "Outputs",
-    "input_specs",
+    "data_source",
     "filter_specs",
+    "input_specs",
     "output_common_specs",
     "part_file",
-    "run_main",
     "physics_specs",
+    "run_main",
     "types_of",
     "unsupported",
     "with_ext",
-    "data_source",
 ]
 
 VERSION = "warpsph-postproc 0.1.0"

@@ -18,8 +18,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from formats.dsph_args import Fields, Flag, Int, IntRanges, OptionSpec, Path as PathKind, onlytype_kind
 from formats.atomic import atomic_path
+from formats.dsph_args import Fields, Flag, Int, IntRanges, OptionSpec, onlytype_kind
+from formats.dsph_args import Path as PathKind
 from formats.errors import ConfigError, ReadError, WriteError
 from postproc.tools._common import Outputs, output_common_specs, run_main, unsupported, with_ext
 from postproc.write_vtk import write_mesh_vtk

@@ -16,7 +16,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from formats.dsph_args import Bool01, Choice, Flag, OptionSpec, Path as PathKind
+from formats.dsph_args import Bool01, Choice, Flag, OptionSpec
+from formats.dsph_args import Path as PathKind
 from formats.errors import ConfigError
 from formats.units import US_GALLON_M3
 from postproc.boxes import Zone, parse_boxes_file, zone_of

@@ -19,7 +19,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from formats.atomic import atomic_write
-from formats.dsph_args import Bool01, Flag, Float, IncludeExclude, Int, OptionSpec, Path as PathKind, Text
+from formats.dsph_args import Bool01, Flag, Float, IncludeExclude, Int, OptionSpec, Text
+from formats.dsph_args import Path as PathKind
 from formats.errors import ConfigError
 from postproc.fields import CellIndex, interpolate
 from postproc.points import parse_points_file, parse_pointsdef

@@ -11,7 +11,8 @@ import sys
 from collections.abc import Iterator, Sequence
 from types import SimpleNamespace
 
-from formats.dsph_args import Bool01, IncludeExclude, OptionSpec, Path as PathKind
+from formats.dsph_args import Bool01, IncludeExclude, OptionSpec
+from formats.dsph_args import Path as PathKind
 from formats.errors import ConfigError
 from postproc.reader import Part
 from postproc.tools._common import (

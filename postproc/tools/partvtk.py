@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from formats.dsph_args import Bool01, OptionSpec, Path as PathKind, Text, Tuple, parse_dsph_args
+from formats.dsph_args import Bool01, OptionSpec, Text, Tuple, parse_dsph_args
+from formats.dsph_args import Path as PathKind
 from formats.errors import ConfigError
 from postproc.particle_vars import columns_for, partvtk_vars_kind
 from postproc.reader import CaseMeta, Part, read_part

@@ -16,7 +16,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from formats.dsph_args import Flag, Int, OptionSpec, Path as PathKind, Text, Tuple
+from formats.dsph_args import Flag, Int, OptionSpec, Text, Tuple
+from formats.dsph_args import Path as PathKind
 from formats.errors import ConfigError, ReadError
 from postproc.reader import PartOut, check_range, iter_partout, list_parts
 from postproc.select import box_mask

@@ -18,7 +18,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from formats.dsph_args import Bool01, Fields, Float, IntRanges, OptionSpec, Path as PathKind, Text, onlytype_kind
+from formats.dsph_args import Bool01, Fields, Float, IntRanges, OptionSpec, Text, onlytype_kind
+from formats.dsph_args import Path as PathKind
 from formats.errors import ConfigError
 from postproc.planes import PlaneDef, PlaneResult, average_planes, compare_points, read_measured_csv
 from postproc.reader import CaseMeta, Part

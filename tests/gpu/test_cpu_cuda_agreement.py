@@ -17,14 +17,14 @@ import pytest
 
 wp = pytest.importorskip("warp")
 
-import os  # noqa: E402
-import sys  # noqa: E402
-from pathlib import Path  # noqa: E402
+import os
+import sys
+from pathlib import Path
 
-from solver.run import Simulation  # noqa: E402
+from solver.run import Simulation
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "unit" / "solver"))
-from solver_cases import cloud_case, tank_case  # noqa: E402
+from solver_cases import cloud_case, tank_case
 
 pytestmark = pytest.mark.gpu
 

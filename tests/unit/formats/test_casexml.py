@@ -67,7 +67,7 @@ def test_dambreak_3d_blocks(vectors):
 def test_number_formats_against_gencase_strings(vectors, name):
     text = (vectors / f"{name}.xml").read_text()
     info, _ = pd.read_case_bi4(vectors / f"{name}.bi4")
-    consts = re.search(r"<constants>.*</constants>", text, re.S).group(0)
+    consts = re.search(r"<constants>.*</constants>", text, re.DOTALL).group(0)
     for tag, v in (("h", info.h), ("b", info.b), ("massbound", info.massbound), ("massfluid", info.massfluid)):
         assert f'<{tag} value="{cx.fmt_natural(v, 11)}"' in consts
     for tag, v in (("dp", info.dp), ("gamma", info.gamma), ("rhop0", info.rhop0), ("cflnumber", 0.2)):

@@ -62,7 +62,7 @@ def test_round_trip_every_type_keeps_dtype_shape_values_and_input():
         got = child.array(f"a_{t.label}", t)
         assert got.dtype == np.dtype(t.dtype) and got.shape == a.shape
         np.testing.assert_array_equal(got, a)
-        np.testing.assert_array_equal(ARRAY_CASES[t], before[t])  # input untouched
+        np.testing.assert_array_equal(a, before[t])  # input untouched
     assert child.array("names", JType.TEXT) == ["a", "", "bcd"]
     assert child.array("empty").shape == (0, 3)
     assert child.item("Grandchild").value("x") == 1

@@ -130,7 +130,7 @@ def test_write_part_from_scratch_keeps_solver_value_order(tmp_path):
 def test_read_part_rejects_inconsistent_files(tmp_path):
     info = pd.CaseInfo(app_name="x")
     root = jb.Item("JPartDataBi4")
-    from formats.partdata import _write_fields, _CASEINFO_FIELDS  # the writer's own table
+    from formats.partdata import _CASEINFO_FIELDS, _write_fields  # the writer's own table
     _write_fields(root, info, _CASEINFO_FIELDS, {})
     it = root.add_item("PART_0001")
     for n, t, v in (("Cpart", JType.UINT, 1), ("TimeStep", JType.DOUBLE, 0), ("Npok", JType.UINT, 3),

@@ -29,7 +29,7 @@ def test_points_round_trip(tmp_path, binary):
         want = v.astype(np.uint8) if v.dtype == bool else v
         assert got.dtype.newbyteorder("=") == want.dtype and got.shape == want.shape, k
         np.testing.assert_array_equal(got, want)
-        np.testing.assert_array_equal(data[k], before[k])  # input untouched
+        np.testing.assert_array_equal(v, before[k])  # input untouched
     assert sorted(x.name for x in tmp_path.iterdir()) == ["PartFluid_0000.vtk"]
 
 

@@ -33,7 +33,7 @@ class VectorCase:
     def def_path(self) -> Path:
         return self.folder / f"{self.name}_Def.xml"
 
-    def draw(self, defn, lattice):  # noqa: ANN001, ANN201 - the gencase.run draw protocol
+    def draw(self, defn, lattice):
         from gencase import DrawnParticles
 
         perm = np.random.default_rng(7).permutation(self.part.npok)
@@ -116,7 +116,7 @@ def _make_def(tmp_path: Path, body: str = "", constants: str = GC_CONSTANTS, def
 
 
 @pytest.fixture
-def gc_make_def():  # noqa: ANN201
+def gc_make_def():
     """``make(tmp_path, body=..., constants=..., definition=..., execution=..., name=..., pre=...) -> Path``."""
     return _make_def
 

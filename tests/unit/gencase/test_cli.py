@@ -9,7 +9,6 @@ import pytest
 
 from gencase.cli import main
 
-
 FLUID_AND_TANK = """<setmkfluid mk="0" />
     <drawbox><boxfill>solid</boxfill><point x="0" y="-1" z="0" /><size x="0.5" y="2" z="0.5" /></drawbox>
     <setmkbound mk="0" />
@@ -33,7 +32,7 @@ def test_dambreak_command_line(vectors: Path, tmp_path: Path, capsys: pytest.Cap
     assert stdout.rstrip().endswith("Finished execution (code=0).")
 
 
-def test_option_forms(tmp_path: Path, gc_make_def) -> None:  # noqa: ANN001
+def test_option_forms(tmp_path: Path, gc_make_def) -> None:
     """``.xml`` optional, ``*`` in the output name, -save:none, -dp:, case-insensitive options."""
     d = gc_make_def(tmp_path, body=FLUID_AND_TANK, name="Box_Def.xml")
     assert main([str(d), str(tmp_path / "o1" / "*_x"), "-save:none", "-Dp:0.1"]) == 0
@@ -62,21 +61,21 @@ def _fails(argv: list[str], capsys: pytest.CaptureFixture, pattern: str, code: i
                   '<size x="1" y="2" z="1" /></drawbox>'}, "created no particles inside the domain"),
     ],
 )
-def test_bad_input_leaves_nothing(tmp_path: Path, capsys: pytest.CaptureFixture, kwargs: dict, pattern: str, gc_make_def) -> None:  # noqa: ANN001
+def test_bad_input_leaves_nothing(tmp_path: Path, capsys: pytest.CaptureFixture, kwargs: dict, pattern: str, gc_make_def) -> None:
     d = gc_make_def(tmp_path, **kwargs)
     out = tmp_path / "out"
     _fails([str(d), str(out / "Case")], capsys, pattern)
     assert not out.exists()
 
 
-def test_malformed_xml(tmp_path: Path, capsys: pytest.CaptureFixture, gc_make_def) -> None:  # noqa: ANN001
+def test_malformed_xml(tmp_path: Path, capsys: pytest.CaptureFixture, gc_make_def) -> None:
     d = tmp_path / "M_Def.xml"
     d.write_text("<case><casedef></case>")
     _fails([str(d), str(tmp_path / "out" / "M")], capsys, "M_Def.xml:1: malformed XML")
     assert not (tmp_path / "out").exists()
 
 
-def test_bad_option_is_a_usage_error(tmp_path: Path, capsys: pytest.CaptureFixture, gc_make_def) -> None:  # noqa: ANN001
+def test_bad_option_is_a_usage_error(tmp_path: Path, capsys: pytest.CaptureFixture, gc_make_def) -> None:
     d = gc_make_def(tmp_path, body=FLUID_AND_TANK)
     _fails([str(d), str(tmp_path / "o" / "C"), "-sav:all"], capsys, "-save", code=2)
     _fails([str(d), str(tmp_path / "o" / "C"), "-save:vtkal"], capsys, "vtkall", code=2)
@@ -84,7 +83,7 @@ def test_bad_option_is_a_usage_error(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert not (tmp_path / "o").exists()
 
 
-def test_unwritable_output_and_existing_files(tmp_path: Path, capsys: pytest.CaptureFixture, gc_make_def) -> None:  # noqa: ANN001
+def test_unwritable_output_and_existing_files(tmp_path: Path, capsys: pytest.CaptureFixture, gc_make_def) -> None:
     """A file in the way of the output folder fails cleanly; existing outputs are kept unless -overwrite."""
     d = gc_make_def(tmp_path, body=FLUID_AND_TANK)
     blocker = tmp_path / "blocker"
@@ -101,7 +100,7 @@ def test_unwritable_output_and_existing_files(tmp_path: Path, capsys: pytest.Cap
     assert (out / "Case.xml").read_text().startswith("<?xml")
 
 
-def test_output_may_not_replace_the_definition(tmp_path: Path, capsys: pytest.CaptureFixture, gc_make_def) -> None:  # noqa: ANN001
+def test_output_may_not_replace_the_definition(tmp_path: Path, capsys: pytest.CaptureFixture, gc_make_def) -> None:
     """``gencase Case`` (config_inout) would write Case.xml over its own input: refused even with -overwrite."""
     d = gc_make_def(tmp_path, body=FLUID_AND_TANK, name="Case.xml")
     before = d.read_text()
@@ -114,7 +113,7 @@ def test_help_and_version(capsys: pytest.CaptureFixture) -> None:
     assert main(["-ver"]) == 0 and "GenCase" in capsys.readouterr().out
 
 
-def test_printf_goes_to_the_log(tmp_path: Path, capsys: pytest.CaptureFixture, gc_make_def) -> None:  # noqa: ANN001
+def test_printf_goes_to_the_log(tmp_path: Path, capsys: pytest.CaptureFixture, gc_make_def) -> None:
     """<printf> text appears on stdout and in <out>.out, as GenCase prints it."""
     body = '<printf text="Hello [Dp*100] cm" />\n' + FLUID_AND_TANK
     d = gc_make_def(tmp_path, body=body)
@@ -123,7 +122,7 @@ def test_printf_goes_to_the_log(tmp_path: Path, capsys: pytest.CaptureFixture, g
     assert "Hello 5 cm" in (tmp_path / "o" / "C.out").read_text()
 
 
-def test_relative_paths_as_in_the_scripts(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, gc_make_def) -> None:  # noqa: ANN001
+def test_relative_paths_as_in_the_scripts(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, gc_make_def) -> None:
     """``gencase Case_Def Case_out/Case`` run from the case folder (relative names, as the .sh scripts do)."""
     gc_make_def(tmp_path, body=FLUID_AND_TANK)
     monkeypatch.chdir(tmp_path)

@@ -26,7 +26,7 @@ def _xml_lines(path: Path) -> list[str]:
     return ["<case ...>" if _ROOT_LINE.match(x) else x for x in lines]
 
 
-def _check_against_gencase(vc, out: Path, res: gencase.GeneratedCase) -> None:  # noqa: ANN001
+def _check_against_gencase(vc, out: Path, res: gencase.GeneratedCase) -> None:
     name = vc.name
     ref_xml = read_case_xml(vc.folder / f"{name}.xml")
     our_xml = read_case_xml(out / f"{name}.xml")
@@ -42,7 +42,7 @@ def _check_against_gencase(vc, out: Path, res: gencase.GeneratedCase) -> None:  
     np.testing.assert_array_equal(part.idp, ref_part.idp)
     # positions as sets within 1e-6 dp (lattice keys), then the stricter id-by-id equality
     dp = ref_info.dp
-    key = lambda p: {tuple(r) for r in np.rint(p / (1e-6 * dp)).astype(np.int64).tolist()}  # noqa: E731
+    key = lambda p: {tuple(r) for r in np.rint(p / (1e-6 * dp)).astype(np.int64).tolist()}
     assert key(part.pos) == key(ref_part.pos)
     np.testing.assert_array_equal(part.pos, ref_part.pos)
     np.testing.assert_array_equal(part.rhop, ref_part.rhop)
@@ -57,7 +57,7 @@ def _check_against_gencase(vc, out: Path, res: gencase.GeneratedCase) -> None:  
     assert res.particles.np == ref_info.case_np
 
 
-def test_vectors_with_gencase_particles_replayed(gc_vector, tmp_path: Path) -> None:  # noqa: ANN001
+def test_vectors_with_gencase_particles_replayed(gc_vector, tmp_path: Path) -> None:
     """Everything after drawing, fed with GenCase's own particles in random order."""
     out = tmp_path / "out"
     res = gencase.run(gc_vector.def_path, out / gc_vector.name, save={"bi"}, draw=gc_vector.draw)
@@ -68,7 +68,7 @@ def test_vectors_with_gencase_particles_replayed(gc_vector, tmp_path: Path) -> N
     _check_against_gencase(gc_vector, out, res)
 
 
-def test_vectors_with_the_drawer(gc_vector, tmp_path: Path) -> None:  # noqa: ANN001
+def test_vectors_with_the_drawer(gc_vector, tmp_path: Path) -> None:
     """The whole pipeline, Drawer included, reproduces GenCase's outputs for both reference cases."""
     out = tmp_path / "out"
     res = gencase.run(gc_vector.def_path, out / gc_vector.name, save={"bi"})
@@ -77,7 +77,7 @@ def test_vectors_with_the_drawer(gc_vector, tmp_path: Path) -> None:  # noqa: AN
         assert {p.name for p in res.files} >= {"CaseDambreak_Box_Dp.vtk", "CaseDambreak_Building_Dp.vtk"}
 
 
-def test_vtk_outputs_2d(gc_vector_2d, tmp_path: Path) -> None:  # noqa: ANN001
+def test_vtk_outputs_2d(gc_vector_2d, tmp_path: Path) -> None:
     """-save:all writes _All/_Bound/_Fluid VTK files with the particle counts of each selection."""
     import meshio
 
@@ -90,7 +90,7 @@ def test_vtk_outputs_2d(gc_vector_2d, tmp_path: Path) -> None:  # noqa: ANN001
     assert mesh.point_data["Idp"].min() == 1001
 
 
-def test_python_api_without_output(gc_vector_2d) -> None:  # noqa: ANN001
+def test_python_api_without_output(gc_vector_2d) -> None:
     """gencase.run(def, None) generates in memory: numpy arrays and constants, nothing written."""
     res = gencase.run(gc_vector_2d.def_path)
     assert res.files == [] and res.particles.pos.shape == (21001, 3) and res.constants.b == 1115537.142857143
@@ -98,14 +98,14 @@ def test_python_api_without_output(gc_vector_2d) -> None:  # noqa: ANN001
 
 
 @pytest.mark.parametrize("dp", [0.02])
-def test_dp_override_changes_the_lattice(gc_vector_2d, dp: float) -> None:  # noqa: ANN001
+def test_dp_override_changes_the_lattice(gc_vector_2d, dp: float) -> None:
     """-dp:0.02 halves the 2-D particle counts per axis: fluid 50 x 100, tank 201 + 2*150."""
     res = gencase.run(gc_vector_2d.def_path, dp=dp)
     assert res.constants.dp == dp
     assert [b.count for b in res.particles.blocks] == [501, 5000]
 
 
-def test_case_xml_schema(gc_vector_2d, vectors: Path, tmp_path: Path) -> None:  # noqa: ANN001
+def test_case_xml_schema(gc_vector_2d, vectors: Path, tmp_path: Path) -> None:
     """xml_schemas/caseout.xsd accepts GenCase's own Case.xml files and ours, and rejects a broken block."""
     from importlib import resources
 

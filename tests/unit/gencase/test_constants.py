@@ -60,7 +60,7 @@ def test_no_fluid_is_an_error() -> None:
         compute_constants(DAMBREAK, 0.01, False, 0.0, np.zeros(0))
 
 
-def test_density_matches_gencase_bi4(gc_vector) -> None:  # noqa: ANN001
+def test_density_matches_gencase_bi4(gc_vector) -> None:
     """rhopgradient 2 reproduces every float32 density of GenCase's Case.bi4 exactly (both reference cases)."""
     nb = int(gc_vector.info.case_nfixed)
     pos = gc_vector.part.pos

@@ -27,7 +27,7 @@ def test_reads_both_reference_cases(vectors: Path) -> None:
     assert d2.special is not None and d2.pointref.tolist() == [0.0, 0.0, 0.0]
 
 
-def test_variables_dp_override_and_evars(tmp_path: Path, gc_make_def) -> None:  # noqa: ANN001
+def test_variables_dp_override_and_evars(tmp_path: Path, gc_make_def) -> None:
     p = gc_make_def(tmp_path, pre='<predefinition><newvar Dp="0.05" Size="2" /></predefinition>')
     d = load_definition(p)
     assert d.dp == 0.05 and d.evaluator.get("Dp") == 0.05 and d.case_name == "Case"
@@ -71,7 +71,7 @@ def test_variables_dp_override_and_evars(tmp_path: Path, gc_make_def) -> None:  
          r"Case_Def.xml:\d+: does not match the case schema: <rhop0> attribute 'unit': The attribute 'unit' is not"),
     ],
 )
-def test_bad_definitions(tmp_path: Path, kwargs: dict, pattern: str, gc_make_def) -> None:  # noqa: ANN001
+def test_bad_definitions(tmp_path: Path, kwargs: dict, pattern: str, gc_make_def) -> None:
     with pytest.raises(CaseError, match=pattern):
         load_definition(gc_make_def(tmp_path, **kwargs))
 
@@ -88,7 +88,7 @@ def test_malformed_and_missing_files(tmp_path: Path) -> None:
         load_definition(p)
 
 
-def test_disabled_elements_ignored_and_initials_read(tmp_path: Path, gc_make_def) -> None:  # noqa: ANN001
+def test_disabled_elements_ignored_and_initials_read(tmp_path: Path, gc_make_def) -> None:
     extra = """<_floatings />
         <initials>
             <velocity mkfluid="0" x="1" y="0" z="0.5" />

@@ -10,7 +10,7 @@ from gencase.definition import InitialOp
 from gencase.particles import FIXED, FLUID, MOVING, MkConfig, apply_initials, build_particles
 
 
-def test_order_matches_gencase_bi4(gc_vector) -> None:  # noqa: ANN001
+def test_order_matches_gencase_bi4(gc_vector) -> None:
     """Shuffled GenCase particles come back in exactly GenCase's id order with its blocks."""
     perm = np.random.default_rng(3).permutation(gc_vector.part.npok)
     ps = build_particles(gc_vector.part.pos[perm], gc_vector.is_fluid[perm], gc_vector.mktype[perm], MkConfig(240, 9))

@@ -20,7 +20,7 @@ TANK_AND_GATE = """<setmkfluid mk="0" />
     <drawbox><boxfill>solid</boxfill><point x="0.6" y="-1" z="0.2" /><size x="0.1" y="2" z="0.3" /></drawbox>"""
 
 
-def test_moving_body_blocks_and_motion_refs(tmp_path: Path, gc_make_def, gc_constants: str) -> None:  # noqa: ANN001
+def test_moving_body_blocks_and_motion_refs(tmp_path: Path, gc_make_def, gc_constants: str) -> None:
     """mkbound 3 in <motion> becomes a moving block (after the fixed ones) with refmotion 0; the execution copy of
     <motion> refers to it by that index, the casedef copy keeps the mkbound."""
     motion = """<motion><objreal ref="3"><begin mov="1" start="#Dp*0" /><mvrect id="1" duration="1">
@@ -38,7 +38,7 @@ def test_moving_body_blocks_and_motion_refs(tmp_path: Path, gc_make_def, gc_cons
     assert (info.case_nfixed, info.case_nmoving) == (cx.particles.counts[0], moving.count)
 
 
-def test_motion_of_an_undrawn_mk_is_an_error(tmp_path: Path, gc_make_def, gc_constants: str) -> None:  # noqa: ANN001
+def test_motion_of_an_undrawn_mk_is_an_error(tmp_path: Path, gc_make_def, gc_constants: str) -> None:
     motion = '<motion><objreal ref="7"><begin mov="1" start="0" /></objreal></motion>'
     d = gc_make_def(tmp_path, body=TANK_AND_GATE, constants=gc_constants + motion)
     with pytest.raises(CaseError, match="no boundary particles with mkbound 7"):
@@ -46,7 +46,7 @@ def test_motion_of_an_undrawn_mk_is_an_error(tmp_path: Path, gc_make_def, gc_con
     assert not (tmp_path / "out").exists()
 
 
-def test_normals_special_expressions_and_initials(tmp_path: Path, gc_make_def, gc_constants: str) -> None:  # noqa: ANN001
+def test_normals_special_expressions_and_initials(tmp_path: Path, gc_make_def, gc_constants: str) -> None:
     """<norplane> normals go to Case.bi4 BoundNor; #expr in <special> are evaluated; initial velocity is stored."""
     extra = """<initials><velocity mkfluid="0" x="0.5" y="0" z="#-Dp" /></initials>
         <normals><norplane mkbound="0"><point x="0" y="0" z="#Dp/2" /><normal x="0" y="0" z="1" />
@@ -68,7 +68,7 @@ def test_normals_special_expressions_and_initials(tmp_path: Path, gc_make_def, g
     assert p0.get("x") == "0.1" and p2.get("z") == "[Dp]"  # only '#' values are evaluated
 
 
-def test_rhopgradient_1_and_hswl_fixed(tmp_path: Path, gc_make_def, gc_constants: str) -> None:  # noqa: ANN001
+def test_rhopgradient_1_and_hswl_fixed(tmp_path: Path, gc_make_def, gc_constants: str) -> None:
     consts = gc_constants.replace('<hswl value="0" auto="true" />', '<hswl value="2" auto="false" />')
     consts = consts.replace("<gamma", '<rhopgradient value="1" />\n            <gamma')
     res = gencase.run(gc_make_def(tmp_path, body=TANK_AND_GATE, constants=consts))
@@ -76,7 +76,7 @@ def test_rhopgradient_1_and_hswl_fixed(tmp_path: Path, gc_make_def, gc_constants
     assert np.all(res.particles.rhop == 1000.0)
 
 
-def test_floating_body_data(tmp_path: Path, gc_make_def, gc_constants: str) -> None:  # noqa: ANN001
+def test_floating_body_data(tmp_path: Path, gc_make_def, gc_constants: str) -> None:
     """A floating square (2-D, 11 x 11 particles, rhopbody 500): massbody = rhopbody*n*dp^2, masspart = massbody/n,
     centre = mean position, point-mass inertia about it; written as GenCase does and read back by formats.casexml."""
     body = TANK_AND_GATE.replace('<setmkbound mk="3" />', '<setmkbound mk="3" />').replace(

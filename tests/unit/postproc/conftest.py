@@ -9,8 +9,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from synth import rotating, uniform, write_case  # noqa: E402
-
+from synth import rotating, uniform, write_case
 
 
 @pytest.fixture

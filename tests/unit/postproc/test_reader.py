@@ -6,8 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from synth import uniform
-from synth import write_case
+from synth import uniform, write_case
 
 from formats.errors import CaseError, CorruptFileError, ReadError
 from postproc.reader import iter_partout, iter_parts, list_parts, read_case_meta, read_part

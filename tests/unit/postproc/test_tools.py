@@ -7,8 +7,7 @@ from pathlib import Path
 import meshio
 import numpy as np
 import pytest
-from synth import CENTRE, OMEGA, uniform
-from synth import write_case
+from synth import CENTRE, OMEGA, uniform, write_case
 
 from postproc.tools import boundaryvtk, flowtool, measuretool, part2hdf5, partvtk, partvtkout, velplanes
 from postproc.write_csv import read_measure_csv, read_table_csv
