@@ -62,7 +62,7 @@ def write_case(
     blo[2], bhi[2] = lo[2] - dp, lo[2]
     bound = lattice(blo, bhi, dp, dim)
     nb, nf = len(bound), len(fluid0)
-    h = hdp * dp if dim == 2 else hdp * dp
+    h = hdp * dp
     mass = RHOP0 * dp**dim
     info = pd.CaseInfo(app_name="synthetic", case_name="Synth", data2d=dim == 2, data2d_posy=0.0, dp=dp, h=h, b=B,
                        rhop0=RHOP0, gamma=GAMMA, massbound=mass, massfluid=mass, case_np=nb + nf, case_nfixed=nb,
