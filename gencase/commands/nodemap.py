@@ -3,7 +3,7 @@
 A dense grid of the drawing domain is too big for large cases (a 100 M-node domain with 5 M particles), so only the
 nodes that hold a particle are stored, as three parallel numpy arrays sorted by key. Every drawing command hands a
 sorted set of keys to :meth:`NodeMap.assign`, which overwrites the nodes already present and inserts the new ones
-in one O(N + M) merge (``searchsorted`` + ``np.insert``); ``setmkvoid`` drawing removes nodes. Later draws therefore
+in one O(N + M) merge (``searchsorted``, then one mask of the new slots for all three arrays); ``setmkvoid`` drawing removes nodes. Later draws therefore
 overwrite earlier ones, as GenCase does (case-xml.md 4.1).
 """
 
@@ -78,11 +78,19 @@ class NodeMap:
         self.mk[hit] = mk
         new = ~found
         if new.any():
+            # merge: new key i goes before the old key at pos[i]; its place in the result is pos + (new keys before)
             at = pos[new]
-            nnew = int(new.sum())
-            self.keys = np.insert(self.keys, at, keys[new])
-            self.kind = np.insert(self.kind, at, np.full(nnew, kind, dtype=np.int8))
-            self.mk = np.insert(self.mk, at, np.full(nnew, mk, dtype=np.int32))
+            total = self.keys.size + at.size
+            slot = np.zeros(total, dtype=bool)
+            slot[at + np.arange(at.size)] = True
+            old = ~slot
+            merged_keys = np.empty(total, dtype=np.int64)
+            merged_keys[slot], merged_keys[old] = keys[new], self.keys
+            merged_kind = np.full(total, kind, dtype=np.int8)
+            merged_kind[old] = self.kind
+            merged_mk = np.full(total, mk, dtype=np.int32)
+            merged_mk[old] = self.mk
+            self.keys, self.kind, self.mk = merged_keys, merged_kind, merged_mk
 
     def select(self, kind: int | None = None, mk: int | None = None) -> np.ndarray:
         """Mask of stored nodes of a kind (and mk, when given)."""
