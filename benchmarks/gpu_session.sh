@@ -13,6 +13,9 @@
 #                         continuing (-partbegin) from the last PART of this machine's previous sphericrun call at
 #                         the same dp: a whole 4 s that needs more than one 10-minute call, e.g. at dp 0.006
 #                         sphericrun:0.006:1.5:0.25, then sphericrun:0.006:2.9:0.25, ... (Run.out of every piece in $RES)
+#   spheric_bg:DP         generate SPHERIC Test 2 at dp DP in the background (for a case whose gencase outlasts a call,
+#                         e.g. the largest that fits: dp 0.00125, ~557 M particles, ~77 GB of host memory, ~10 min);
+#   spheric_wait:DP[:S]   then wait up to S s for it in a later call; spheric:DP:N uses it once it is there
 #   sass                  SASS (cuobjdump) of the newest force-pass module in Warp's kernel cache: run it right after
 #                         the spheric stage whose kernel it should show
 #   pump:DP:TMAX          examples/pump_station_outlet at dp DP to TMAX s on the GPU, then flowtool/velplanes/analyse
@@ -81,6 +84,22 @@ print("  pieces " + ", ".join(f"{k}={v:.3f}" for k, v in r.get("pieces_ms", {}).
       + f"; one PART's host copy {r.get('output_ms_per_part', float('nan')):.1f} ms")
 PY
       ;;
+    spheric_bg:*)
+      # generate a large case in the background (setsid: it outlives this call and runs while the machine is held)
+      IFS=: read -r _ dp <<< "$stage"
+      work=/tmp/sph_$dp; mkdir -p "$work"
+      if [ -f "$work/out/SphericTest2.bi4" ]; then echo "case at dp $dp already generated"; continue; fi
+      setsid nohup python3 benchmarks/spheric_test2.py --dp "$dp" --generate-only --workdir "$work" \
+        --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml > "$work/gencase.log" 2>&1 < /dev/null &
+      echo "gencase at dp $dp started in the background (pid $!), log $work/gencase.log" ;;
+    spheric_wait:*)
+      # wait (at most SECONDS, default 500) for spheric_bg's case; Case.bi4 appears only when complete (atomic write)
+      IFS=: read -r _ dp secs <<< "$stage"
+      work=/tmp/sph_$dp; waited=0
+      while [ ! -f "$work/out/SphericTest2.bi4" ] && [ "$waited" -lt "${secs:-500}" ]; do sleep 10; waited=$((waited + 10)); done
+      cp "$work/gencase.log" "$RES/log_gencase_$dp.txt" 2>/dev/null
+      if [ -f "$work/out/SphericTest2.bi4" ]; then ls -l "$work/out/SphericTest2.bi4"; else echo "not ready after ${waited} s"; tail -3 "$work/gencase.log"; fi
+      free -g | head -2 ;;
     sphericrun:*)
       IFS=: read -r _ dp tmax tout <<< "$stage"
       work=/tmp/sph_$dp
