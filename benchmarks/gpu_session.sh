@@ -19,6 +19,8 @@
 #   sass                  SASS (cuobjdump) of the newest force-pass module in Warp's kernel cache: run it right after
 #                         the spheric stage whose kernel it should show
 #   pump:DP:TMAX          examples/pump_station_outlet at dp DP to TMAX s on the GPU, then flowtool/velplanes/analyse
+#   pump_bg:DP:TMAX       the same detached from the call (setsid), for runs longer than one call; pump_wait:DP[:S]
+#                         in later calls waits up to S s for it and collects its results
 #   pumpprof:DP:TMAX[:base|:norelease]  the pump case's solver alone under cProfile (host time per call: launches,
 #                         device reads); :base the solver and formats of scratch_dev/base (A/B), :norelease the case
 #                         with InOutReleaseShift 0 (the release shifting's cost); PUMP_PROFILE=0 runs it plain
@@ -35,6 +37,16 @@ spheric_case() {
   python3 benchmarks/spheric_test2.py --dp "$1" --generate-only --workdir "$2" \
     --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml > "$RES/log_gencase_$1.txt" 2>&1 && return 0
   echo "gencase at dp $1 failed"; tail -5 "$RES/log_gencase_$1.txt"; return 1
+}
+# copy what a pump run in $1 produced to $RES/$2 and print its summary
+pump_collect() {
+  cp "$1/run_sh.log" "$RES/log_$2.txt" 2>/dev/null; tail -5 "$RES/log_$2.txt"
+  mkdir -p "$RES/$2"
+  cp "$1"/out/Run.out "$1"/out/Run.csv "$1"/out/InOut_Flow.csv "$RES/$2/" 2>/dev/null
+  cp -r "$1"/out/analysis "$1"/out/planes "$RES/$2/" 2>/dev/null
+  cp "$1"/out/flow/_ResultFlow.csv "$RES/$2/" 2>/dev/null
+  grep -E "Steps|Time per step|Simulation time|Particles" "$1/out/Run.out" 2>/dev/null | tail -4
+  cat "$RES/$2/analysis/summary.json" 2>/dev/null | head -40
 }
 for stage in "$@"; do
   echo "=== $stage ($(date +%T))"
@@ -137,20 +149,29 @@ PY
       for f in "$d"/*.cubin; do [ -f "$f" ] && "$CUOBJ" -sass "$f" > "$RES/sass_$(basename "$d").txt" 2>&1; done
       cp "$d"/*.cu "$RES/" 2>/dev/null
       wc -l "$RES"/sass_*.txt 2>/dev/null | tail -2 ;;
-    pump:*)
-      IFS=: read -r _ dp tmax <<< "$stage"
+    pump:*|pump_bg:*)
+      # pump: run.sh in this call (PUMP_TIMEOUT); pump_bg: run.sh detached (setsid), for a run longer than one call
+      # (it goes on while the machine is held: a 20-s run at dp 0.005 needs ~45-50 min); pump_wait collects it
+      IFS=: read -r kind dp tmax <<< "$stage"
       d=/tmp/pump_$dp; rm -rf "$d"; cp -r examples/pump_station_outlet "$d"; rm -rf "$d/geometry"
-      (cd "$d" && DP=$dp TMAX=$tmax TOUT=${PUMP_TOUT:-0.1} TAVG=${PUMP_TAVG:-$(python3 -c "print(min(10, $tmax/2))")} DEVICE=${PUMP_DEVICE:--gpu} \
-        DIROUT=$d/out OPTION=1 GENCASE="python3 -m gencase.cli" SOLVER="python3 -m solver.cli" PARTVTK=true PARTVTKOUT=true \
-        FLOWTOOL="python3 -m postproc.tools.flowtool" VELPLANES="python3 -m postproc.tools.velplanes" \
-        timeout ${PUMP_TIMEOUT:-400} bash run.sh > "$RES/log_$tag.txt" 2>&1)
-      tail -5 "$RES/log_$tag.txt"
-      mkdir -p "$RES/$tag"
-      cp "$d"/out/Run.out "$d"/out/Run.csv "$d"/out/InOut_Flow.csv "$RES/$tag/" 2>/dev/null
-      cp -r "$d"/out/analysis "$d"/out/planes "$RES/$tag/" 2>/dev/null
-      cp "$d"/out/flow/_ResultFlow.csv "$RES/$tag/" 2>/dev/null
-      grep -E "Steps|Time per step|Simulation time|Particles" "$d/out/Run.out" 2>/dev/null | tail -4
-      cat "$RES/$tag/analysis/summary.json" 2>/dev/null | head -40 ;;
+      run_env=(DP=$dp TMAX=$tmax TOUT=${PUMP_TOUT:-0.1} TAVG=${PUMP_TAVG:-$(python3 -c "print(min(10, $tmax/2))")}
+               DEVICE=${PUMP_DEVICE:--gpu} DIROUT=$d/out OPTION=1 GENCASE="python3 -m gencase.cli"
+               SOLVER="python3 -m solver.cli" PARTVTK=true PARTVTKOUT=true FLOWTOOL="python3 -m postproc.tools.flowtool"
+               VELPLANES="python3 -m postproc.tools.velplanes")
+      if [ "$kind" = pump_bg ]; then
+        (cd "$d" && env "${run_env[@]}" setsid nohup bash run.sh > "$d/run_sh.log" 2>&1 < /dev/null &)
+        echo "run.sh at dp $dp to $tmax s started in the background, log $d/run_sh.log"; continue
+      fi
+      (cd "$d" && env "${run_env[@]}" timeout ${PUMP_TIMEOUT:-400} bash run.sh > "$d/run_sh.log" 2>&1)
+      pump_collect "$d" "$tag" ;;
+    pump_wait:*)
+      # wait up to S s (default 540) for pump_bg's run.sh to finish, then collect; else show its progress
+      IFS=: read -r _ dp secs <<< "$stage"
+      d=/tmp/pump_$dp; waited=0
+      while ! grep -q -E "All done|Execution aborted" "$d/run_sh.log" 2>/dev/null && [ "$waited" -lt "${secs:-540}" ]; do
+        sleep 10; waited=$((waited + 10)); done
+      if grep -q -E "All done|Execution aborted" "$d/run_sh.log" 2>/dev/null; then pump_collect "$d" "pump_${dp}"
+      else echo "still running after ${waited} s:"; tail -c 400 "$d/run_sh.log"; echo; fi ;;
     pumpprof:*)
       IFS=: read -r _ dp tmax which <<< "$stage"
       d=/tmp/pumpprof_$dp
