@@ -10,8 +10,10 @@ hand-over) have no variants and share this module.
 """
 
 # no `from __future__ import annotations`: Warp resolves the kernel annotations (closure types) at definition time
+import dataclasses
 import os
 from dataclasses import dataclass
+from typing import Any
 
 import warp as wp
 
@@ -82,10 +84,10 @@ class ForceTuning:
             raise ValueError(f"force tuning search_div {self.search_div}: expected 0, 1 or 2")
 
     @classmethod
-    def parse(cls, text: str) -> "ForceTuning":
+    def parse(cls, text: str, base: "ForceTuning | None" = None) -> "ForceTuning":
         """From ``"loop=rows,fast_math=1,min_blocks=4,search_div=2"`` (benchmark command lines); unnamed fields keep
-        their defaults."""
-        kw: dict[str, object] = {}
+        those of ``base`` (default: the dataclass defaults)."""
+        kw: dict[str, object] = dict(dataclasses.asdict(base)) if base is not None else {}
         for item in filter(None, (t.strip() for t in text.split(","))):
             key, _, val = item.partition("=")
             if key == "loop":
@@ -99,20 +101,25 @@ class ForceTuning:
         return cls(**kw)
 
 
-#: the measured-fastest tuning (the dataclass defaults)
+#: the measured-fastest tuning on CUDA (the dataclass defaults)
 DEFAULT_TUNING = ForceTuning()
+#: on Warp's CPU device: no culling (its square root and divisions per row cost more there than the skipped
+#: candidates save: pump case at dp 0.02 133 -> 110 ms per step, SPHERIC at dp 0.04 71-87 -> 64-69; same pairs)
+CPU_TUNING = dataclasses.replace(DEFAULT_TUNING, cull=False)
 
 
-def default_tuning() -> ForceTuning:
-    """The tuning a run uses unless told otherwise: WARPSPH_FORCE_TUNING (ForceTuning.parse syntax) over the defaults,
-    for benchmark sweeps through the normal command line (docs/PERFORMANCE.md).
+def default_tuning(device: Any = None) -> ForceTuning:
+    """The tuning a run on ``device`` uses unless told otherwise (:data:`CPU_TUNING` on the CPU, else
+    :data:`DEFAULT_TUNING`): WARPSPH_FORCE_TUNING (ForceTuning.parse syntax) over it, for benchmark sweeps through the
+    normal command line (docs/PERFORMANCE.md).
 
     Raises:
         ConfigError: the variable does not parse.
     """
     text = os.environ.get("WARPSPH_FORCE_TUNING", "")
+    base = CPU_TUNING if device is not None and wp.get_device(device).is_cpu else DEFAULT_TUNING
     try:
-        return ForceTuning.parse(text)
+        return ForceTuning.parse(text, base)
     except ValueError as exc:
         raise ConfigError(f"WARPSPH_FORCE_TUNING={text!r}: {exc}") from None
 

@@ -207,8 +207,8 @@ class Simulation:
     def __init__(self, config: SolverConfig, initial: InitialState, device: str = "cpu",
                  zones: Sequence[Any] = (), tuning: ForceTuning | None = None) -> None:
         self.config = config
-        self.tuning = tuning if tuning is not None else default_tuning()
         self.device = wp.get_device(device)
+        self.tuning = tuning if tuning is not None else default_tuning(self.device)
         self.zones = tuple(zones)
         self.stop_reason: str | None = None
         c = config.constants

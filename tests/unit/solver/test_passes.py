@@ -111,12 +111,17 @@ def test_cell_mode_half_gives_the_same_interaction(device, dim):
 
 def test_default_tuning_from_the_environment(monkeypatch):
     from formats.errors import ConfigError
-    from solver.passes import DEFAULT_TUNING, ForceTuning, default_tuning
+    from solver.passes import CPU_TUNING, DEFAULT_TUNING, ForceTuning, default_tuning
 
     monkeypatch.delenv("WARPSPH_FORCE_TUNING", raising=False)
     assert default_tuning() == DEFAULT_TUNING == ForceTuning()
+    # Warp's CPU device does not cull (measured slower there); the variable still overrides field by field
+    assert default_tuning("cpu") == CPU_TUNING == ForceTuning(cull=False)
     monkeypatch.setenv("WARPSPH_FORCE_TUNING", "fast_math=0,search_div=1")
     assert default_tuning() == ForceTuning(fast_math=False, search_div=1)
+    assert default_tuning("cpu") == ForceTuning(fast_math=False, search_div=1, cull=False)
+    monkeypatch.setenv("WARPSPH_FORCE_TUNING", "cull=1")
+    assert default_tuning("cpu") == DEFAULT_TUNING
     monkeypatch.setenv("WARPSPH_FORCE_TUNING", "loop=tiles")
     with pytest.raises(ConfigError, match="WARPSPH_FORCE_TUNING='loop=tiles'"):
         default_tuning()
