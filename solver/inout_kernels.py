@@ -136,6 +136,13 @@ def set_out(c: wp.uint32) -> wp.uint32:
 
 
 @wp.func
+def set_ignored(c: wp.uint32) -> wp.uint32:
+    """Delete a buffer particle ("ignored", inout.md 2.3 step 7b: behind the back face or above zsurf): dead, so the
+    zones' re-sort moves it to the tail, which is cut off there; it never appears in PartOut."""
+    return c | wp.uint32(DEAD_BIT)
+
+
+@wp.func
 def make_buffer(c: wp.uint32, zone: int, block: int, extra: bool) -> wp.uint32:
     """Code of a buffer particle of ``zone`` (block index ``block``; ``extra`` sets EXTRA_BIT)."""
     r = (c & ~(wp.uint32(ZONE_MASK) | wp.uint32(EXTRA_BIT) | (wp.uint32(0xFFFF) << wp.uint32(16))))
@@ -205,10 +212,10 @@ def classify(pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), cod
         s = -wp.dot(nrm, x - zones.plane[k])
         zok = float(x[2]) <= zsurf_at(zones, k, x)
         if s > zones.width[k]:
-            code[i] = set_out(c)
+            code[i] = set_ignored(c)
             wp.atomic_add(zones.counters, k, C_REMOVED_BACK, 1)
         elif zones.iopt[k, OPT_REMOVE] != 0 and not zok:
-            code[i] = set_out(c)
+            code[i] = set_ignored(c)
             wp.atomic_add(zones.counters, k, C_REMOVED_ZSURF, 1)
         elif s < wp.float64(0.0):
             extra = (c & wp.uint32(EXTRA_BIT)) != wp.uint32(0)

@@ -3,7 +3,7 @@
 Layout (as DualSPHysics): sort key = linear cell index ``cx + ncx*(cy + ncy*cz)`` (x fastest) for boundary particles,
 ``nct + cell`` for fluid particles, ``2 nct`` for excluded particles (kept at the tail until the next snapshot
 records them) and ``2 nct + 1`` for inactive particles (inlet buffers) and ``2 nct + 2`` for dead ones (excluded and already
-reported: cut off by the next sort). One ``wp.utils.radix_sort_pairs`` orders the
+reported, or deleted by an inout zone: cut off at the next snapshot). One ``wp.utils.radix_sort_pairs`` orders the
 keys; ``begin[k]`` (CSR, one binary search per key) gives the particle range of key k, so ``np = begin[2 nct]`` and
 ``npb = begin[nct]``; then every sorted state array is gathered through the permutation. The keys are not kept: the
 passes take a particle's cell from its position (:func:`cell_of`, as the key was computed), so the keys' bytes serve

@@ -473,13 +473,16 @@ class Simulation:
         self.ctl_f.assign(cf)
 
     def snapshot(self) -> Snapshot:
-        """Host copy of the current state; records and drops the excluded particles (synchronises)."""
+        """Host copy of the current state; records and drops the excluded particles, drops the zones' deleted (dead)
+        ones (synchronises)."""
         st = self.state
         ci, cf = self._read_ctl()
         npok, npb = int(ci[CI_NP]), int(ci[CI_NPB])
         nct = self.cells.nct
-        b = self.neighbours.begin[2 * nct:2 * nct + 2].numpy()
+        # begin[2 nct ..]: starts of the excluded, inactive and dead ranges, and the end (solver.neighbours)
+        b = self.neighbours.begin[2 * nct:2 * nct + 4].numpy()
         n_excl = int(b[1] - b[0])
+        n_dead = int(b[3] - b[2])  # deleted by inout zones since the last snapshot (never reported), at the tail
         exc = diagnostics.collect_excluded(st, npok, n_excl)
         velrho = st.download("velrho", 0, npok)
         snap = Snapshot(time=float(cf[CF_T]), step=int(ci[CI_NSTEP]), idp=st.download("idp", 0, npok),
@@ -506,8 +509,8 @@ class Simulation:
         cf[CF_DTHI] = 0.0
         self._write_ctl(ci, cf)
         if n_excl:
-            self.sort()
-            st.n -= n_excl
+            self.sort()  # the excluded ones, now dead too, join the dead tail
+        st.n -= n_excl + n_dead
         return snap
 
     def run(self, on_part: Callable[[Snapshot], None], on_progress: Callable[[float, int], None] | None = None,

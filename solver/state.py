@@ -14,7 +14,8 @@ bits   mask    meaning
 2-3    0xC     excluded reason: 0 normal, 1 position (out of domain or NaN), 2 density (RhopOut), 3 movement
 4      0x10    periodic copy (reserved: periodicity uses wrapped cell indices, no copies are made)
 5      0x20    inactive: held in the arrays (sorted after the excluded ones) but not simulated, e.g. inlet buffers
-6      0x40    dead: an excluded particle already reported in a snapshot, dropped at the next sort
+6      0x40    dead: sorted to the tail and cut off at the next snapshot (an excluded particle once reported, or a
+               buffer particle an inout zone deleted, which is never reported)
 8-15   0xFF00  inlet/outlet zone: 0 none, else zone index + 1 (a neighbour, never moved by the integrator)
 16-31          mk block index (position of the block in Case.xml ``<particles>``)
 ====== ======= ==========================================================================================

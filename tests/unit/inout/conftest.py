@@ -75,10 +75,10 @@ class FakeSim:
         self.compact()
 
     def compact(self):
-        """Drop excluded particles (what the core's sort does)."""
+        """Drop excluded and dead (deleted by a zone) particles (what the core's sort and snapshot do)."""
         st = self.state
         code = st.download("code")
-        keep = np.nonzero((code & 0xC) == 0)[0]
+        keep = np.nonzero(((code & 0xC) == 0) & ((code & 0x40) == 0))[0]
         arrays = {f.name: st.download(f.name)[keep] for f in st.fields if f.sorted}
         for name, a in arrays.items():
             if len(a):

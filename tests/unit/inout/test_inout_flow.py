@@ -89,11 +89,12 @@ def test_pipe_into_rising_tank_back_pressure(device):
 
 
 def _fluid_ok(sim):
-    code = sim.state.download("code")
+    code = sim.state.download("code", 0, sim.state.n)
     fluid = (code & 3) == 3
     out = (code & 0xC) != 0
     zone = (code & 0xFF00) != 0
-    return fluid, out, zone
+    dead = (code & 0x40) != 0
+    return fluid, out, zone, dead
 
 
 @pytest.mark.parametrize("refill", [0, 1, 2])
@@ -101,7 +102,8 @@ def _fluid_ok(sim):
 def test_refilling_x_treatment_conserve_mass(device, refill, treat):
     """(d) every refilling (0, 1, 2) x inputtreatment (0, 1, 2) runs (compat mode, inlet and outlet) and the particle
     balance closes exactly: fluid now = fluid before + released - returned (converted + removed) - excluded by the
-    core. zsurf 0.07 m cuts the upper inlet points for refilling 1."""
+    core. zsurf 0.07 m cuts the upper inlet points for refilling 1. Buffer particles the zones delete (behind the
+    back face, above zsurf) are "ignored" (inout.md 2.3 step 7b): dropped at the next PART, never in PartOut."""
     u = 0.5
     cfg, init, g = duct(dp=DP, length=0.2, u=u, params={"TimeMax": "1"})
     zs = '<imposezsurf mode="0"><zsurf value="0.07"/></imposezsurf>' if refill == 1 else ""
@@ -109,18 +111,26 @@ def test_refilling_x_treatment_conserve_mass(device, refill, treat):
             + zone_text(g["xout"], g["z0"], g["z1"], -1, f'<velocity v="{-u}"/>', treat=1, rhop=2))
     zones = InOutZones(parse(text), mode="compat", config=cfg)
     sim = Simulation(cfg, init, device, zones=[zones])
-    fluid, out, zone = _fluid_ok(sim)
+    fluid, out, zone, dead = _fluid_ok(sim)
     n0 = int(np.count_nonzero(fluid & ~out & ~zone))
     for _ in range(250):
         sim.step()
-    fluid, out, zone = _fluid_ok(sim)
+    fluid, out, zone, dead = _fluid_ok(sim)
     n1 = int(np.count_nonzero(fluid & ~out & ~zone))
     tot = sum(f.totals for f in zones.flows)
-    mine_out = int(tot[3] + tot[4] + tot[5])
-    core_out = int(np.count_nonzero(fluid & out)) - mine_out
+    assert int(np.count_nonzero(fluid & dead)) == int(tot[4] + tot[5]) > 0  # the outlet drained its buffer
+    assert not np.any(dead & out)
+    core_out = int(np.count_nonzero(fluid & out)) - int(tot[3])
     assert core_out >= 0
     assert n1 == n0 + int(tot[1] - tot[2] - tot[3]) - core_out
     assert zones.flows[0].totals[1] > 0  # the inlet released fluid
+    # the next PART reports the excluded ones only, and both leave the arrays
+    n_held = sim.state.n
+    snap = sim.snapshot()
+    assert len(snap.excluded) == int(np.count_nonzero(out))
+    assert sim.state.n == n_held - int(np.count_nonzero(out)) - int(np.count_nonzero(dead))
+    fluid, out, zone, dead = _fluid_ok(sim)
+    assert not dead.any() and not out.any()
     if refill == 1:
         # only the 7 of 10 columns below zsurf are fed: no inlet buffer particle above zsurf
         code = sim.state.download("code")
