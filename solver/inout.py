@@ -556,8 +556,10 @@ class InOutZones:
         za.zs_cols = wp.zeros(1, dtype=wp.float32, device=dev)
         za.zs_meta = wp.zeros(nz, dtype=wp.vec4, device=dev)
         za.zs_tan = wp.array([wp.vec3d(1.0, 0.0, 0.0)] * nz, dtype=wp.vec3d, device=dev)
-        za.counters = wp.zeros((nz, K.N_COUNT), dtype=wp.int32, device=dev)
-        za.newcount = wp.zeros(1, dtype=wp.int32, device=dev)
+        # the per-step counters and the new-particle count share one buffer: one memset and one read per step
+        self._count_buf = wp.zeros(nz * K.N_COUNT + 1, dtype=wp.int32, device=dev)
+        za.counters = self._count_buf[:nz * K.N_COUNT].reshape((nz, K.N_COUNT))
+        za.newcount = self._count_buf[nz * K.N_COUNT:]
         self.za = za
         # ghost regions: the zone box mirrored across the plane, widened by 2h (for the extrapolation gather)
         gmin, gmax = [], []
@@ -672,13 +674,13 @@ class InOutZones:
         self._ensure_capacity(sim, n + nbuf)
         st = self._state(sim)
         self._update_coefs(t_new, st)
-        self.za.counters.zero_()
-        self.za.newcount.zero_()
+        self._count_buf.zero_()
         self.launches.launch(K.classify, max(n, 1),
                              [st.pos, st.velrho, st.code, st.idp, n, st.capacity, self.next_id, self.rho0, self.za])
         self._advanced_refill(st, n)
-        counts = self.za.counters.numpy()
-        new = int(self.za.newcount.numpy()[0])
+        both = self._count_buf.numpy()
+        counts = both[:-1].reshape(-1, K.N_COUNT)
+        new = int(both[-1])
         if counts[:, K.C_OVERFLOW].sum() > 0:
             raise SimulationError(f"inout: {int(counts[:, K.C_OVERFLOW].sum())} new buffer particles did not fit "
                                   f"the capacity {st.capacity}; raise <memoryresize size0>")
