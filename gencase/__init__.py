@@ -210,8 +210,8 @@ class _LogCapture(logging.Handler):
 
 def _simulation_domain(defn: CaseDefinition, pset: ParticleSet, h: float) -> tuple[np.ndarray, np.ndarray]:
     """The solver's simulation domain: particle limits +- 0.05 h resized by ``<simulationdomain>`` (case-xml 5.2)."""
-    lo = pset.pos_min() - 0.05 * h
-    hi = pset.pos_max() + 0.05 * h
+    lo, hi = pset.pos_bounds()
+    lo, hi = lo - 0.05 * h, hi + 0.05 * h
     if defn.parameters is not None:
         params = read_parameters(defn.parameters, defn.path)
         if params.domain is not None:

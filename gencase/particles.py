@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from formats.arrays import column_bounds
 from formats.casexml import FloatingData
 from formats.errors import CaseError, where
 
@@ -136,14 +137,9 @@ class ParticleSet:
         """(N,) bool mask of fluid particles."""
         return self.ptype == FLUID
 
-    def pos_min(self) -> np.ndarray:
-        """(3,) minimum particle position (zeros when empty)."""
-        # column by column: numpy's axis-0 reduction of an (N, 3) array is ~4x slower
-        return np.array([self.pos[:, k].min() for k in range(3)]) if len(self.pos) else np.zeros(3)
-
-    def pos_max(self) -> np.ndarray:
-        """(3,) maximum particle position (zeros when empty)."""
-        return np.array([self.pos[:, k].max() for k in range(3)]) if len(self.pos) else np.zeros(3)
+    def pos_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(3,) minimum and maximum particle position (zeros when empty)."""
+        return column_bounds(self.pos)
 
     def block_of_mk(self, mk: int) -> Block | None:
         """The block with a given global mk, if any."""

@@ -148,7 +148,7 @@ def build_case_xml(defn: CaseDefinition, pset: ParticleSet, ctes: CaseConstants,
                 c = p.get("comment", "")
                 if not c.startswith("**DEPRECATED**"):
                     p.set("comment", f"**DEPRECATED** {c}".rstrip())
-    particles = particles_element(particles_def(pset), pset.pos_min(), pset.pos_max())
+    particles = particles_element(particles_def(pset), *pset.pos_bounds())
     for fl in particles.findall("floating"):
         _floating_children(fl, pset.floatings[int(fl.get("mkbound"))])
     execution.append(particles)
@@ -235,11 +235,12 @@ def _motion_xml(execution: etree._Element, defn: CaseDefinition, pset: ParticleS
 # ------------------------------------------------------------------------------------------------ Case.bi4
 def case_info(pset: ParticleSet, ctes: CaseConstants, case_name: str) -> partdata.CaseInfo:
     """Root values of Case.bi4 as GenCase writes them (bi4-format.md B.3 "Observed")."""
+    lo, hi = pset.pos_bounds()
     return partdata.CaseInfo(
         app_name=APP_NAME, case_name=case_name, data2d=ctes.data2d, data2d_posy=ctes.data2dposy,
         case_np=pset.np, case_nfixed=pset.count(FIXED), case_nmoving=pset.count(MOVING),
         case_nfloat=pset.count(FLOATING), case_nfluid=pset.count(FLUID),
-        case_pos_min=tuple(float(v) for v in pset.pos_min()), case_pos_max=tuple(float(v) for v in pset.pos_max()),
+        case_pos_min=tuple(float(v) for v in lo), case_pos_max=tuple(float(v) for v in hi),
         dp=ctes.dp, h=ctes.h, b=ctes.b, rhop0=ctes.rhop0, gamma=ctes.gamma, massbound=ctes.massbound,
         massfluid=ctes.massfluid,
     )
@@ -372,7 +373,7 @@ def write_outputs(
         log(f"{target}")
         log("")
         log("Particle limits:")
-        lo, hi = pset.pos_min(), pset.pos_max()
+        lo, hi = pset.pos_bounds()
         for axis in range(3):
             log(f"  {'XYZ'[axis]} range: {lo[axis]:g} to {hi[axis]:g} [m]")
         log("")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from formats.arrays import column_bounds
 from formats.errors import CaseError
 
 from .config import SolverConfig
@@ -22,9 +23,7 @@ def resolve_domain(config: SolverConfig, pos: np.ndarray) -> tuple[np.ndarray, n
     """Return (dmin, dmax) float64 (3,) of the real domain for particle positions ``pos`` (N, 3)."""
     c = config.constants
     pos = np.asarray(pos, dtype=np.float64)
-    # column by column: numpy's axis-0 reduction of an (N, 3) array is ~4x slower (seconds at 10^8 particles)
-    pmin = np.array([pos[:, k].min() for k in range(3)])
-    pmax = np.array([pos[:, k].max() for k in range(3)])
+    pmin, pmax = column_bounds(pos)
     per = config.periodic.axes
     dmin = np.empty(3)
     dmax = np.empty(3)

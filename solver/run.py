@@ -314,14 +314,14 @@ class Simulation:
         self.timestep = TimeStep(config, self.device, self.ctl_i, self.ctl_f, self.launcher)
         self.integrator = INTEGRATORS[config.step_algorithm](self)
         self._load_modules()
-        for z in self.zones:
-            if hasattr(z, "setup"):
-                z.setup(self)
         self._hooks_before = [z for z in self.zones if hasattr(z, "before_step")]
         self._hooks_after = [z for z in self.zones if hasattr(z, "after_step")]
         #: a zone re-sorts the state after every step (inout: new, released and deleted particles): that sort is
         #: then the step's closing sort too
         self.zone_resorts = any(getattr(z, "resorts_after_step", False) for z in self._hooks_after)
+        for z in self.zones:
+            if hasattr(z, "setup"):
+                z.setup(self)
         self.sort()
         self._part0_done = False
 
@@ -353,7 +353,7 @@ class Simulation:
         if self._sort_record is None or self._sort_record.key != key:
             self._sort_record = _Record(key, self.launcher.record(lambda: self._sort_launches(step_end)))
         # a graph pays off only for the zones' re-sort after every step (else: the first sort, PARTs with exclusions)
-        self._run_record(self._sort_record, graph=getattr(self, "zone_resorts", False))
+        self._run_record(self._sort_record, graph=self.zone_resorts)
 
     def end_step_sort(self) -> None:
         """The step's closing sort, left to the zone that re-sorts after the step when there is one (one sort per

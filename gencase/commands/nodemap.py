@@ -3,8 +3,8 @@
 A dense grid of the drawing domain is too big for large cases (a 100 M-node domain with 5 M particles), so only the
 nodes that hold a particle are stored, as three parallel numpy arrays sorted by key. Every drawing command hands a
 sorted set of keys to :meth:`NodeMap.assign`, which overwrites the nodes already present and inserts the new ones
-in one O(N + M) merge (``searchsorted``, then one mask of the new slots for all three arrays); ``setmkvoid`` drawing removes nodes. Later draws therefore
-overwrite earlier ones, as GenCase does (case-xml.md 4.1).
+in one O(N + M) merge (``searchsorted``, then one mask of the new slots for all three arrays); ``setmkvoid``
+drawing removes nodes. Later draws therefore overwrite earlier ones, as GenCase does (case-xml.md 4.1).
 """
 
 from __future__ import annotations

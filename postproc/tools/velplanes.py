@@ -18,6 +18,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from formats.arrays import column_bounds
 from formats.dsph_args import Bool01, Fields, Float, IntRanges, OptionSpec, Text, onlytype_kind
 from formats.dsph_args import Path as PathKind
 from formats.errors import ConfigError
@@ -67,8 +68,7 @@ def _plane_defs(opts: SimpleNamespace, meta: CaseMeta, first: Part) -> list[Plan
     if not opts.plane:
         raise ConfigError("no plane given: use -plane:x:<c>, -plane:y:<c> or -plane:z:<c> (repeatable)")
     spacing = opts.gridsize or meta.dp
-    lo = first.pos.min(axis=0) if first.n else np.zeros(3)
-    hi = first.pos.max(axis=0) if first.n else np.zeros(3)
+    lo, hi = column_bounds(first.pos) if first.n else (np.zeros(3), np.zeros(3))
     out = []
     for f in opts.plane:
         axis = str(f[0]).lower()
