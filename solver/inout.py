@@ -42,7 +42,8 @@ from formats.inoutxml import (
 )
 from formats.units import m3s_to_lps
 from solver import inout_kernels as K
-from solver.inout_extrap import extrapolate_kernel, gather_near, gauge_kernel
+from solver.compaction import exclusive_slots
+from solver.inout_extrap import extrapolate_kernel, flag_near, gather_near, gauge_kernel
 from solver.launch import LaunchCache
 from solver.physics.profiles import (
     RHO_CONSTANT,
@@ -557,7 +558,7 @@ class InOutZones:
         za.zs_meta = wp.zeros(nz, dtype=wp.vec4, device=dev)
         za.zs_tan = wp.array([wp.vec3d(1.0, 0.0, 0.0)] * nz, dtype=wp.vec3d, device=dev)
         # the per-step counters and the new-particle count share one buffer: one memset and one read per step
-        self._count_buf = wp.zeros(nz * K.N_COUNT + 1, dtype=wp.int32, device=dev)
+        self._count_buf = wp.zeros(nz * K.N_COUNT + 2, dtype=wp.int32, device=dev)
         za.counters = self._count_buf[:nz * K.N_COUNT].reshape((nz, K.N_COUNT))
         za.newcount = self._count_buf[nz * K.N_COUNT:]
         self.za = za
@@ -675,15 +676,21 @@ class InOutZones:
         st = self._state(sim)
         self._update_coefs(t_new, st)
         self._count_buf.zero_()
-        self.launches.launch(K.classify, max(n, 1),
-                             [st.pos, st.velrho, st.code, st.idp, n, st.capacity, self.next_id, self.rho0, self.za])
+        self.launches.launch(K.classify, max(n, 1), [st.pos, st.code, n, self.za, st.flag, st.flag_code])
         self._advanced_refill(st, n)
         both = self._count_buf.numpy()
-        counts = both[:-1].reshape(-1, K.N_COUNT)
-        new = int(both[-1])
-        if counts[:, K.C_OVERFLOW].sum() > 0:
-            raise SimulationError(f"inout: {int(counts[:, K.C_OVERFLOW].sum())} new buffer particles did not fit "
+        counts = both[:-2].reshape(-1, K.N_COUNT)
+        refills, advanced = int(both[-2]), int(both[-1])
+        new = refills + advanced
+        if n + new > st.capacity:
+            raise SimulationError(f"inout: {n + new - st.capacity} new buffer particles did not fit "
                                   f"the capacity {st.capacity}; raise <memoryresize size0>")
+        if refills:
+            exclusive_slots(st.flag, st.slot, n)
+            self.launches.launch(K.append_refills, n, [st.pos, st.velrho, st.code, st.idp, n, self.next_id,
+                                                       self.rho0, self.za, st.flag, st.slot, st.flag_code])
+        if advanced:
+            self._append_advanced(st, n + refills, self.next_id + refills)
         if new:
             self._init_new_rows(st, n, new)
             st.n = n + new
@@ -738,17 +745,18 @@ class InOutZones:
     def _extrapolate(self, st) -> None:
         dev = st.device
         n = st.n
-        while True:
-            self.near_count.zero_()
-            self.launches.launch(gather_near, max(n, 1), [st.pos, st.velrho, st.code, n, self.gmin, self.gmax,
-                                                          len(self.geoms), self.near_pos, self.near_vr,
-                                                          self.near_count])
-            cnt = int(self.near_count.numpy()[0])
-            if cnt <= self.near_cap:
-                break
+        self.near_count.zero_()
+        self.launches.launch(flag_near, max(n, 1), [st.pos, st.code, n, self.gmin, self.gmax, len(self.geoms),
+                                                    st.flag, self.near_count])
+        cnt = int(self.near_count.numpy()[0])
+        if cnt > self.near_cap:
             self.near_cap = int(cnt * 1.5) + 64
             self.near_pos = wp.zeros(self.near_cap, dtype=wp.vec3, device=dev)
             self.near_vr = wp.zeros(self.near_cap, dtype=wp.vec4, device=dev)
+        if cnt:
+            exclusive_slots(st.flag, st.slot, n)
+            self.launches.launch(gather_near, n, [st.pos, st.velrho, n, st.flag, st.slot, self.near_pos,
+                                                  self.near_vr])
         if cnt == 0:
             return
         self.grid.build(self.near_pos[:cnt], self.kernel_size)
@@ -779,9 +787,15 @@ class InOutZones:
         self.adv_buf_pos = wp.zeros(self.adv_cap, dtype=wp.vec3d, device=dev)
         self.adv_buf_zone = wp.zeros(self.adv_cap, dtype=wp.int32, device=dev)
         self.adv_count = wp.zeros(1, dtype=wp.int32, device=dev)
+        nq = self.adv_points.shape[0]
+        self.adv_due = wp.zeros(nq, dtype=wp.int32, device=dev)
+        self.adv_slot = wp.zeros(nq, dtype=wp.int32, device=dev)
+        self.adv_due_pos = wp.zeros(nq, dtype=wp.vec3d, device=dev)
 
     def _advanced_refill(self, st, n: int) -> None:
-        """One advanced-refilling call (every ``refillingrate`` steps; 0 = every step), appending after row n."""
+        """One advanced-refilling call (every ``refillingrate`` steps; 0 = every step): marks the plane points due
+        for a particle (``zones.newcount[1]`` counts them; :meth:`_append_advanced` creates them). The buffer list
+        it reads is in atomic order, which does not matter: only its maximum depth per point is used."""
         rate = self.definition.refillingrate
         if self.adv_points is None or (rate > 0 and self.nstep % rate != 0):
             return
@@ -796,11 +810,19 @@ class InOutZones:
             self.adv_cap = int(nbuf * 1.5) + 64
             self.adv_buf_pos = wp.zeros(self.adv_cap, dtype=wp.vec3d, device=dev)
             self.adv_buf_zone = wp.zeros(self.adv_cap, dtype=wp.int32, device=dev)
-        fluid_code = int(make_code(np.array([TYPE_FLUID]))[0])
         self.launches.launch(K.advanced_refill, self.adv_points.shape[0],
                              [self.adv_points, self.adv_zone, self.adv_buf_pos, self.adv_buf_zone, nbuf,
-                              float(self.dp), st.pos, st.velrho, st.code, st.idp, n, st.capacity, self.next_id,
-                              self.rho0, fluid_code, self.za])
+                              float(self.dp), self.za, self.adv_due, self.adv_due_pos])
+
+    def _append_advanced(self, st, first: int, first_id: int) -> None:
+        """Create the particles :meth:`_advanced_refill` marked, in plane-point order, from row ``first`` with ids
+        from ``first_id`` (after the step's conveyor refills)."""
+        nq = self.adv_points.shape[0]
+        exclusive_slots(self.adv_due, self.adv_slot, nq)
+        fluid_code = int(make_code(np.array([TYPE_FLUID]))[0])
+        self.launches.launch(K.append_advanced, nq, [self.adv_zone, nq, self.adv_due, self.adv_slot, self.adv_due_pos,
+                                                     st.pos, st.velrho, st.code, st.idp, first, first_id, self.rho0,
+                                                     fluid_code, self.za])
 
     # -- calculated zsurf (inout.md 2.7) --------------------------------------------------------------------------------
     def _build_gauges(self, dev) -> None:

@@ -9,9 +9,10 @@ matrix is well conditioned (|det A| >= determlimit):
 
 and phi_p = phi_g + grad_g . (x_p - x_g) (2-D uses x and z: a 3x3 system; 3-D 4x4).
 
-The fluid near the zones is gathered into a small array each step and indexed with a Warp ``HashGrid`` of cell 2h,
-so the query needs no access to the core's cell lists (which are stale once particles are appended and removed
-after the sort), and costs time only near the zones. Accumulation is in float32 (``extrapolatemode`` 1 and 2;
+The fluid near the zones is gathered into a small array each step, in row order (solver.compaction: the sums over
+it are then the same on every run), and indexed with a Warp ``HashGrid`` of cell 2h, so the query needs no access
+to the core's cell lists (which are stale once particles are appended and removed after the sort), and costs time
+only near the zones. Accumulation is in float32 (``extrapolatemode`` 1 and 2;
 mode 3 "double" is computed in single precision too, which is stated in docs/INOUT.md).
 """
 
@@ -24,21 +25,30 @@ from solver.physics.profiles import RHO_EXTRAPOLATED, VEL_EXTRAPOLATED
 
 
 @wp.kernel
-def gather_near(pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), code: wp.array(dtype=wp.uint32),
-                n: int, gmin: wp.array(dtype=wp.vec3d), gmax: wp.array(dtype=wp.vec3d), nzones: int,
-                out_pos: wp.array(dtype=wp.vec3), out_vr: wp.array(dtype=wp.vec4), count: wp.array(dtype=wp.int32)):
-    """Copy ordinary fluid inside any zone's ghost region (mirror of the zone, widened by 2h) to a compact list."""
+def flag_near(pos: wp.array(dtype=wp.vec3d), code: wp.array(dtype=wp.uint32), n: int,
+              gmin: wp.array(dtype=wp.vec3d), gmax: wp.array(dtype=wp.vec3d), nzones: int,
+              flag: wp.array(dtype=wp.int32), count: wp.array(dtype=wp.int32)):
+    """Flag ordinary fluid inside any zone's ghost region (mirror of the zone, widened by 2h) and count it."""
     i = wp.tid()
     if i >= n:
         return
-    if not is_ordinary_fluid(code[i]):
+    flag[i] = 0
+    if is_ordinary_fluid(code[i]) and in_any_box(pos[i], gmin, gmax, nzones):
+        flag[i] = 1
+        wp.atomic_add(count, 0, 1)
+
+
+@wp.kernel
+def gather_near(pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), n: int,
+                flag: wp.array(dtype=wp.int32), slot: wp.array(dtype=wp.int32),
+                out_pos: wp.array(dtype=wp.vec3), out_vr: wp.array(dtype=wp.vec4)):
+    """Copy the flagged fluid to a compact list in row order (``slot``: exclusive prefix sum of ``flag``)."""
+    i = wp.tid()
+    if i >= n or flag[i] == 0:
         return
     x = pos[i]
-    if in_any_box(x, gmin, gmax, nzones):
-        slot = wp.atomic_add(count, 0, 1)
-        if slot < out_pos.shape[0]:
-            out_pos[slot] = wp.vec3(float(x[0]), float(x[1]), float(x[2]))
-            out_vr[slot] = velrho[i]
+    out_pos[slot[i]] = wp.vec3(float(x[0]), float(x[1]), float(x[2]))
+    out_vr[slot[i]] = velrho[i]
 
 
 _CACHE: dict = {}

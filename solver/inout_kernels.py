@@ -5,8 +5,9 @@ One kernel of each kind serves every zone of a run: zone data live in small devi
 The order per step follows DualSPHysics 5.4 (inout.md section 3): the integrator step, then
 :func:`move_buffer` (x += u dt for buffer particles, which the core integrator leaves alone), then
 :func:`classify` (buffer -> fluid on crossing the plane with a conveyor refill at x - W n, fluid -> buffer or
-removed on entering a zone, buffer removed behind the back face or above zsurf), then, after the cell sort,
-:func:`refresh_buffer` (imposed velocity and density at t + dt).
+removed on entering a zone, buffer removed behind the back face or above zsurf; the refills are written by
+:func:`append_refills` in row order, solver.compaction), then :func:`refresh_buffer` (imposed velocity and density
+at t + dt) and the zones' re-sort.
 
 Counters (per zone, int32, summed on the host every step) are the flow accounting of inout.md 4.4 item 2.
 """
@@ -69,9 +70,8 @@ C_CONVERTED = 2  # fluid found in the zone -> buffer (returned)
 C_REMOVED_FLUID = 3  # fluid found in the zone deleted (remove treatment, or above zsurf with remove)
 C_REMOVED_BACK = 4  # buffer particles deleted behind the back face (outflow of an outlet)
 C_REMOVED_ZSURF = 5  # buffer particles deleted above zsurf (remove)
-C_OVERFLOW = 6  # refills that did not fit the capacity (the host grows the arrays and stops if it cannot)
-C_RELEASED_EXTRA = 7  # released particles that had entered as returning fluid (deliver mode, no refill)
-N_COUNT = 8
+C_RELEASED_EXTRA = 6  # released particles that had entered as returning fluid (deliver mode, no refill)
+N_COUNT = 7
 
 TREAT_FREE = 0
 TREAT_CONVERT = 1
@@ -99,7 +99,7 @@ class ZoneArgs:
     zs_meta: wp.array(dtype=wp.vec4)  # (s0, ds, offset, ncols) per zone; ncols < 2: uniform zsurf (coef[3])
     zs_tan: wp.array(dtype=wp.vec3d)  # horizontal in-plane direction along which the columns are spaced
     counters: wp.array2d(dtype=wp.int32)
-    newcount: wp.array(dtype=wp.int32)
+    newcount: wp.array(dtype=wp.int32)  # new buffer particles of the step: [0] conveyor refills, [1] advanced refills
 
 
 @wp.func
@@ -192,16 +192,18 @@ def move_buffer(pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), 
 
 
 @wp.kernel
-def classify(pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), code: wp.array(dtype=wp.uint32),
-             idp: wp.array(dtype=wp.uint32), n: int, capacity: int, next_id: int, rho0: float, zones: ZoneArgs):
+def classify(pos: wp.array(dtype=wp.vec3d), code: wp.array(dtype=wp.uint32), n: int, zones: ZoneArgs,
+             refill: wp.array(dtype=wp.int32), refill_code: wp.array(dtype=wp.uint32)):
     """Per-step classification, conversion, deletion and simple refilling (inout.md 2.3, end-of-step positions).
 
-    New buffer particles are appended at ``n + slot`` (slot from an atomic counter) with ids ``next_id + slot``;
-    refills beyond ``capacity`` are counted in C_OVERFLOW and dropped (the host grows the arrays beforehand).
+    A released particle that refills its column sets ``refill[i] = 1`` (0 for every other row) and keeps its buffer
+    code in ``refill_code[i]``; :func:`append_refills` then creates the new buffer particles in row order
+    (solver.compaction), and ``zones.newcount[0]`` counts them for the host.
     """
     i = wp.tid()
     if i >= n:
         return
+    refill[i] = 0
     c = code[i]
     if not is_fluid_ok(c):
         return
@@ -223,18 +225,12 @@ def classify(pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), cod
             wp.atomic_add(zones.counters, k, C_RELEASED, 1)
             if extra:
                 wp.atomic_add(zones.counters, k, C_RELEASED_EXTRA, 1)
-            refill = zones.iopt[k, OPT_REFILLING]
-            if refill != 2 and (refill == 0 or zok) and not extra:
-                slot = wp.atomic_add(zones.newcount, 0, 1)
-                j = n + slot
-                if j < capacity:
-                    pos[j] = x - zones.width[k] * nrm
-                    velrho[j] = wp.vec4(0.0, 0.0, 0.0, rho0)
-                    code[j] = make_buffer(c, k, zones.iopt[k, OPT_BUFFER_BLOCK], False)
-                    idp[j] = wp.uint32(next_id + slot)
-                    wp.atomic_add(zones.counters, k, C_CREATED, 1)
-                else:
-                    wp.atomic_add(zones.counters, k, C_OVERFLOW, 1)
+            mode = zones.iopt[k, OPT_REFILLING]
+            if mode != 2 and (mode == 0 or zok) and not extra:
+                refill[i] = 1
+                refill_code[i] = c
+                wp.atomic_add(zones.newcount, 0, 1)
+                wp.atomic_add(zones.counters, k, C_CREATED, 1)
         return
     # ordinary fluid: the first zone (with input check) whose box holds it behind the plane wins
     for kk in range(zones.nzones):
@@ -254,6 +250,25 @@ def classify(pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), cod
             code[i] = make_buffer(c, kk, zones.iopt[kk, OPT_BUFFER_BLOCK], zones.iopt[kk, OPT_EXTRA_ON_CONVERT] != 0)
             wp.atomic_add(zones.counters, kk, C_CONVERTED, 1)
         return
+
+
+@wp.kernel
+def append_refills(pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), code: wp.array(dtype=wp.uint32),
+                   idp: wp.array(dtype=wp.uint32), n: int, next_id: int, rho0: float, zones: ZoneArgs,
+                   refill: wp.array(dtype=wp.int32), slot: wp.array(dtype=wp.int32),
+                   refill_code: wp.array(dtype=wp.uint32)):
+    """The conveyor refills :func:`classify` flagged: row ``n + slot[i]`` gets a buffer particle at x - W n with the
+    id ``next_id + slot[i]`` (``slot``: the exclusive prefix sum of ``refill``; the host made room for them)."""
+    i = wp.tid()
+    if i >= n or refill[i] == 0:
+        return
+    c = refill_code[i]
+    k = code_zone(c)
+    j = n + slot[i]
+    pos[j] = pos[i] - zones.width[k] * zones.normal[k]
+    velrho[j] = wp.vec4(0.0, 0.0, 0.0, rho0)
+    code[j] = make_buffer(c, k, zones.iopt[k, OPT_BUFFER_BLOCK], False)
+    idp[j] = wp.uint32(next_id + slot[i])
 
 
 @wp.kernel
@@ -368,13 +383,13 @@ def gather_advanced(pos: wp.array(dtype=wp.vec3d), code: wp.array(dtype=wp.uint3
 @wp.kernel
 def advanced_refill(qpoints: wp.array(dtype=wp.vec3d), qzone: wp.array(dtype=wp.int32),
                     buf_pos: wp.array(dtype=wp.vec3d), buf_zone: wp.array(dtype=wp.int32), nbuf: int, dp: float,
-                    pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), code: wp.array(dtype=wp.uint32),
-                    idp: wp.array(dtype=wp.uint32), n: int, capacity: int, next_id: int, rho0: float,
-                    fluid_code: wp.uint32, zones: ZoneArgs):
+                    zones: ZoneArgs, due: wp.array(dtype=wp.int32), due_pos: wp.array(dtype=wp.vec3d)):
     """Advanced refilling (inout.md 2.3 step 4): for each plane point Q_k below zsurf, the deepest covered depth
     s_max = max_j [s_j + sqrt(dp^2 - |Q_k - pi_j|^2)] over the zone's buffer particles j whose projection pi_j lies
-    within dp of Q_k (dp when none); if s_max < W one particle is created at Q_k - s_max n."""
+    within dp of Q_k (dp when none); if s_max < W one particle is due at Q_k - s_max n: ``due[t] = 1`` and its
+    position in ``due_pos[t]`` (:func:`append_advanced` creates it; ``zones.newcount[1]`` counts them)."""
     t = wp.tid()
+    due[t] = 0
     k = qzone[t]
     q = qpoints[t]
     if float(q[2]) > zsurf_at(zones, k, q):
@@ -397,13 +412,25 @@ def advanced_refill(qpoints: wp.array(dtype=wp.vec3d), qzone: wp.array(dtype=wp.
     if smax < wp.float64(0.0):
         smax = dpd
     if smax < zones.width[k]:
-        slot = wp.atomic_add(zones.newcount, 0, 1)
-        j = n + slot
-        if j < capacity:
-            pos[j] = q - smax * nrm
-            velrho[j] = wp.vec4(0.0, 0.0, 0.0, rho0)
-            code[j] = make_buffer(fluid_code, k, zones.iopt[k, OPT_BUFFER_BLOCK], False)
-            idp[j] = wp.uint32(next_id + slot)
-            wp.atomic_add(zones.counters, k, C_CREATED, 1)
-        else:
-            wp.atomic_add(zones.counters, k, C_OVERFLOW, 1)
+        due[t] = 1
+        due_pos[t] = q - smax * nrm
+        wp.atomic_add(zones.newcount, 1, 1)
+        wp.atomic_add(zones.counters, k, C_CREATED, 1)
+
+
+@wp.kernel
+def append_advanced(qzone: wp.array(dtype=wp.int32), nq: int, due: wp.array(dtype=wp.int32),
+                    slot: wp.array(dtype=wp.int32), due_pos: wp.array(dtype=wp.vec3d), pos: wp.array(dtype=wp.vec3d),
+                    velrho: wp.array(dtype=wp.vec4), code: wp.array(dtype=wp.uint32), idp: wp.array(dtype=wp.uint32),
+                    first: int, first_id: int, rho0: float, fluid_code: wp.uint32, zones: ZoneArgs):
+    """The particles :func:`advanced_refill` found due, in plane-point order: row ``first + slot[t]``, id
+    ``first_id + slot[t]`` (after the step's conveyor refills; the host made room for them)."""
+    t = wp.tid()
+    if t >= nq or due[t] == 0:
+        return
+    k = qzone[t]
+    j = first + slot[t]
+    pos[j] = due_pos[t]
+    velrho[j] = wp.vec4(0.0, 0.0, 0.0, rho0)
+    code[j] = make_buffer(fluid_code, k, zones.iopt[k, OPT_BUFFER_BLOCK], False)
+    idp[j] = wp.uint32(first_id + slot[t])

@@ -20,9 +20,10 @@ bits   mask    meaning
 16-31          mk block index (position of the block in Case.xml ``<particles>``)
 ====== ======= ==========================================================================================
 
-Memory: the interaction arrays (``posl``, ``acerho``, ``viscdt``) and the sort buffers (``sortkey``, ``sortval``,
-``scratch``) are never alive at the same time, so they share one ``work`` block (:data:`WORK_VIEWS`); within the sort
-the keys die once the cell begin array is built, before the gathers use the scratch. The Verlet layout costs 100 bytes
+Memory: the interaction arrays (``posl``, ``acerho``, ``viscdt``), the sort buffers (``sortkey``, ``sortval``,
+``scratch``) and the inout zones' list slots (``flag``, ``slot``, ``flag_code``) are never alive at the same time, so
+they share one ``work`` block (:data:`WORK_VIEWS`); within the sort the keys die once the cell begin array is built,
+before the gathers use the scratch. The Verlet layout costs 100 bytes
 per particle of capacity (Symplectic 124).
 
 Positions: ``pos`` is float64 (the integration state, DualSPHysics semantics); after every sort the interaction copy
@@ -127,7 +128,8 @@ class WorkView:
     """One array living inside the ``work`` block.
 
     The interaction arrays are written after a sort and consumed by the update before the next sort; the sort buffers
-    live only inside the sort. So the two groups share the same bytes (36 per particle instead of 72).
+    live only inside the sort; the inout zones' list slots only between the update and their re-sort. So the groups
+    share the same bytes (36 per particle instead of 84).
 
     Attributes:
         name: attribute name on :class:`ParticleState`.
@@ -135,7 +137,8 @@ class WorkView:
         offset: byte offset per particle of capacity (the view starts at ``offset * capacity`` bytes).
         per_particle: elements per particle of capacity.
         phases: when it is alive: ``"interaction"`` (sort end -> update), ``"radix"`` (keys computed -> cell begin
-            found), ``"gather"`` (the permutation applied to every sorted array).
+            found), ``"gather"`` (the permutation applied to every sorted array), ``"zones"`` (the inout zones'
+            bookkeeping after the update, before their re-sort).
         doc: what it holds.
     """
 
@@ -160,8 +163,12 @@ WORK_VIEWS: tuple[WorkView, ...] = (
     WorkView("sortkey", wp.int32, 8, 2, ("radix",), "cell sort key (2 per particle: radix-sort buffer); dead once "
              "the cell begin array is built, the passes take a particle's cell from its position"),
     WorkView("scratch", wp.vec3d, 8, 1, ("gather",), "gather buffer of the sort, viewed per dtype (<= 24 bytes)"),
+    WorkView("flag", wp.int32, 0, 1, ("zones",), "1 where a row joins a compact list of the inout zones (between "
+             "the update and the zones' re-sort; solver.compaction)"),
+    WorkView("slot", wp.int32, 4, 1, ("zones",), "the row's slot in that list: exclusive prefix sum of flag"),
+    WorkView("flag_code", wp.uint32, 8, 1, ("zones",), "code of a flagged row before the zones reclassified it"),
 )
-_SCRATCH = WORK_VIEWS[-1]
+_SCRATCH = next(v for v in WORK_VIEWS if v.name == "scratch")
 
 
 def active_fields(options: set[str] | frozenset[str]) -> tuple[Field, ...]:
@@ -257,4 +264,6 @@ class ParticleState:
     def download(self, name: str, start: int = 0, stop: int | None = None) -> np.ndarray:
         """Host numpy copy of rows ``[start, stop)`` of array ``name`` (output times only)."""
         stop = self.n if stop is None else stop
-        return getattr(self, name)[start:stop].numpy().copy()
+        rows = getattr(self, name)[start:stop].numpy()
+        # from a GPU, numpy() is already a fresh host copy; on the CPU device it is a view of the state
+        return rows.copy() if self.device.is_cpu else rows

@@ -189,9 +189,12 @@ def _duct_sim(device, mode="deliver", options=None, params=None):
 def test_step_graphs_with_zones_match_plain_replay(device):
     """With zones the step and the zones' re-sort run from CUDA graphs once a record is reused (a record lives while
     the particle count is unchanged): the result is bit-identical to replaying the launches, and on CUDA graphs are
-    actually captured (the duct's outlet removes and its inlet releases particles, so records change under way)."""
+    actually captured (the duct's outlet removes and its inlet releases particles, so records change under way).
+    Two plain runs are bit-identical too: the zones' lists (new buffer particles and their ids, the fluid near the
+    outlet whose density is extrapolated) are built in row order, not in the order of an atomic counter, which on
+    CUDA changes from run to run (solver.compaction; before, two CUDA runs differed from the first step on)."""
     runs = []
-    for use_graph in (True, False):
+    for use_graph in (True, False, False):
         sim, _ = _duct_sim(device)
         sim.use_graph = use_graph
         captured = []
@@ -206,10 +209,11 @@ def test_step_graphs_with_zones_match_plain_replay(device):
         idp = st.download("idp", 0, st.n)
         o = np.argsort(idp)
         runs.append((idp[o], st.download("pos", 0, st.n)[o], st.download("velrho", 0, st.n)[o], captured))
-    (ia, pa, va, cap), (ib, pb, vb, cap_off) = runs
-    np.testing.assert_array_equal(ia, ib)
-    np.testing.assert_array_equal(pa, pb)
-    np.testing.assert_array_equal(va, vb)
+    (ia, pa, va, cap), (ib, pb, vb, cap_off), again = runs
+    for other in ((ib, pb, vb), again[:3]):
+        np.testing.assert_array_equal(ia, other[0])
+        np.testing.assert_array_equal(pa, other[1])
+        np.testing.assert_array_equal(va, other[2])
     assert not cap_off
     assert bool(cap) == wp.get_device(device).is_cuda, cap
 

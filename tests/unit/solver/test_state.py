@@ -31,7 +31,7 @@ def test_bytes_per_particle_budget():
 def test_work_views_fit_and_do_not_overlap_within_a_phase():
     """Views of one phase never share bytes; every view lies inside the work block."""
     work = next(f for f in FIELDS if f.name == "work")
-    for phase in ("interaction", "radix", "gather"):
+    for phase in ("interaction", "radix", "gather", "zones"):
         spans = sorted((v.offset, v.offset + v.nbytes) for v in WORK_VIEWS if phase in v.phases)
         assert all(a[1] <= b[0] for a, b in itertools.pairwise(spans))
         assert spans[-1][1] <= work.nbytes
