@@ -14,7 +14,7 @@
 #                         the same dp: a whole 4 s that needs more than one 10-minute call, e.g. at dp 0.006
 #                         sphericrun:0.006:1.5:0.25, then sphericrun:0.006:2.9:0.25, ... (Run.out of every piece in $RES)
 #   spheric_bg:DP         generate SPHERIC Test 2 at dp DP in the background (for a case whose gencase outlasts a call,
-#                         e.g. the largest that fits: dp 0.00125, ~557 M particles, ~77 GB of host memory, ~10 min);
+#                         e.g. dp 0.0015: 230 M particles in 2 min; the largest that fits, dp ~0.0011: ~580 M, ~80 GB of host memory);
 #   spheric_wait:DP[:S]   then wait up to S s for it in a later call; spheric:DP:N uses it once it is there
 #   sass                  SASS (cuobjdump) of the newest force-pass module in Warp's kernel cache: run it right after
 #                         the spheric stage whose kernel it should show
