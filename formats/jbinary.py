@@ -259,8 +259,9 @@ def _convert_scalar(name: str, jtype: JType, v: Any) -> int | float:
     return f
 
 
-def _convert_array(name: str, jtype: JType, data: Any) -> Any:
-    """Check and convert array data to the exact stored dtype and shape (a copy the caller cannot alias)."""
+def _convert_array(name: str, jtype: JType, data: Any, copy: bool = True) -> Any:
+    """Check and convert array data to the exact stored dtype and shape: a copy the caller cannot alias, or with
+    ``copy=False`` the data itself when it already has that dtype and is contiguous."""
     if jtype is JType.BOOL:
         raise ContentError(f"array {name!r}: bool arrays are broken in DualSPHysics 5.4 (A.13); use uchar")
     if jtype is JType.TEXT:
@@ -291,6 +292,8 @@ def _convert_array(name: str, jtype: JType, data: Any) -> Any:
             lo, hi = int(src.min()), int(src.max())
             if lo < info.min or hi > info.max:
                 raise ContentError(f"array {name!r}: values [{lo}, {hi}] out of range for {jtype.label}")
+    if not copy:
+        return np.ascontiguousarray(src, dtype=dt)
     return np.array(src, dtype=dt, order="C", copy=True)
 
 
@@ -361,8 +364,12 @@ class Item:
         self.values.pop(name, None)
 
     # -------------------------------------------------------------------- arrays
-    def add_array(self, name: str, jtype: JType | int | str, data: Any, hide: bool = False) -> Array:
-        """Append an array; the data is converted (copied) to the exact little-endian dtype of ``jtype``."""
+    def add_array(self, name: str, jtype: JType | int | str, data: Any, hide: bool = False, copy: bool = True) -> Array:
+        """Append an array; the data is converted (copied) to the exact little-endian dtype of ``jtype``.
+
+        ``copy=False`` keeps the caller's array when it needs no conversion: for an item written at once, whose
+        caller does not change the data meanwhile (a PART of hundreds of millions of particles: no second copy).
+        """
         t = _jtype(jtype)
         if not isinstance(name, str) or not name:
             raise ContentError(f"{self._where()}: array name must be a non-empty string, got {name!r}")
@@ -370,7 +377,7 @@ class Item:
             raise ContentError(f"{self._where()}: array name {name[:40]!r}... too long")
         if self.find_array(name) is not None:
             raise ContentError(f"{self._where()}: array {name!r} already exists")
-        arr = Array(name, t, _convert_array(name, t, data), bool(hide))
+        arr = Array(name, t, _convert_array(name, t, data, copy), bool(hide))
         self.arrays.append(arr)
         return arr
 

@@ -290,15 +290,16 @@ def _part_item(part: PartData, pos_double: bool, with_arrays: bool = True, hide:
     for key, (a, shape) in arrays.items():
         if np.shape(a) != shape:
             raise WriteError(f"PART_{part.cpart:04d}: {key} has shape {np.shape(a)}, expected {shape} (npok={n})")
-    it.add_array("Idp", JType.UINT, part.idp)
+    # the item is serialised at once (write_part, PartInfo): the arrays are not copied where no conversion is needed
+    it.add_array("Idp", JType.UINT, part.idp, copy=False)
     if pos_double:
-        it.add_array("Posd", JType.DOUBLE3, part.pos)
+        it.add_array("Posd", JType.DOUBLE3, part.pos, copy=False)
     else:
-        it.add_array("Pos", JType.FLOAT3, np.asarray(part.pos, dtype=np.float32))
-    it.add_array("Vel", JType.FLOAT3, np.asarray(part.vel, dtype=np.float32))
-    it.add_array("Rhop", JType.FLOAT, np.asarray(part.rhop, dtype=np.float32))
+        it.add_array("Pos", JType.FLOAT3, part.pos, copy=False)
+    it.add_array("Vel", JType.FLOAT3, part.vel, copy=False)
+    it.add_array("Rhop", JType.FLOAT, part.rhop, copy=False)
     for a in part.extra_arrays:
-        it.add_array(a.name, a.jtype, a.data, hide=a.hide)
+        it.add_array(a.name, a.jtype, a.data, hide=a.hide, copy=False)
     return it
 
 

@@ -346,3 +346,17 @@ def test_large_truncated_file_is_reported_from_the_mapped_reader(vectors, tmp_pa
     p.write_bytes(raw[: len(raw) - 10])
     with pytest.raises(CorruptFileError, match=r"cut\.bi4: offset \d+: array 'Rhop': file truncated"):
         jb.read(p)
+
+
+def test_add_array_without_copy_keeps_a_ready_array_and_still_converts():
+    """copy=False (items written at once: PARTs) keeps an array already in the stored dtype and layout, converts any
+    other one, and serialises the same bytes as the default copy."""
+    ready = np.arange(6, dtype=np.float32).reshape(2, 3)
+    wide = ready.astype(np.float64)
+    a, b = jb.Item("p"), jb.Item("p")
+    kept = a.add_array("Vel", jb.JType.FLOAT3, ready, copy=False).data
+    conv = a.add_array("Pos", jb.JType.FLOAT3, wide, copy=False).data
+    b.add_array("Vel", jb.JType.FLOAT3, ready)
+    b.add_array("Pos", jb.JType.FLOAT3, wide)
+    assert kept is ready and conv.dtype == np.float32 and conv.flags.c_contiguous
+    assert jb.to_bytes(a, code="x") == jb.to_bytes(b, code="x")
