@@ -557,7 +557,7 @@ class InOutZones:
         za.zs_cols = wp.zeros(1, dtype=wp.float32, device=dev)
         za.zs_meta = wp.zeros(nz, dtype=wp.vec4, device=dev)
         za.zs_tan = wp.array([wp.vec3d(1.0, 0.0, 0.0)] * nz, dtype=wp.vec3d, device=dev)
-        # the per-step counters and the new-particle count share one buffer: one memset and one read per step
+        # the per-step counters and the two new-particle counts share one buffer: one memset and one read per step
         self._count_buf = wp.zeros(nz * K.N_COUNT + 2, dtype=wp.int32, device=dev)
         za.counters = self._count_buf[:nz * K.N_COUNT].reshape((nz, K.N_COUNT))
         za.newcount = self._count_buf[nz * K.N_COUNT:]
