@@ -19,10 +19,3 @@ def exclusive_slots(flag: wp.array, slot: wp.array, n: int) -> None:
     if n > 0:
         wp.utils.array_scan(flag[:n], slot[:n], inclusive=False)
 
-
-@wp.func
-def slot_total(flag: wp.array(dtype=wp.int32), slot: wp.array(dtype=wp.int32), n: int) -> int:
-    """Number of flagged rows among the first ``n`` (read by one thread once :func:`exclusive_slots` has run)."""
-    if n <= 0:
-        return 0
-    return slot[n - 1] + flag[n - 1]

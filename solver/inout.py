@@ -753,12 +753,10 @@ class InOutZones:
             self.near_cap = int(cnt * 1.5) + 64
             self.near_pos = wp.zeros(self.near_cap, dtype=wp.vec3, device=dev)
             self.near_vr = wp.zeros(self.near_cap, dtype=wp.vec4, device=dev)
-        if cnt:
-            exclusive_slots(st.flag, st.slot, n)
-            self.launches.launch(gather_near, n, [st.pos, st.velrho, n, st.flag, st.slot, self.near_pos,
-                                                  self.near_vr])
         if cnt == 0:
             return
+        exclusive_slots(st.flag, st.slot, n)
+        self.launches.launch(gather_near, n, [st.pos, st.velrho, n, st.flag, st.slot, self.near_pos, self.near_vr])
         self.grid.build(self.near_pos[:cnt], self.kernel_size)
         if self.gauge_points is not None:
             self._measure_zsurf()

@@ -160,6 +160,16 @@ def make_fluid(c: wp.uint32, block: int) -> wp.uint32:
 
 
 @wp.func
+def put_buffer_row(pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4), code: wp.array(dtype=wp.uint32),
+                   idp: wp.array(dtype=wp.uint32), j: int, x: wp.vec3d, c: wp.uint32, pid: int, rho0: float):
+    """Row ``j`` becomes a new buffer particle at ``x`` with code ``c`` and id ``pid``, at rest with density rho0."""
+    pos[j] = x
+    velrho[j] = wp.vec4(0.0, 0.0, 0.0, rho0)
+    code[j] = c
+    idp[j] = wp.uint32(pid)
+
+
+@wp.func
 def zsurf_at(zones: ZoneArgs, k: int, x: wp.vec3d) -> float:
     """zsurf of zone k at x: the nearest gauge column's level for a non-uniform calculated zsurf, else coef[3]."""
     m = zones.zs_meta[k]
@@ -264,11 +274,8 @@ def append_refills(pos: wp.array(dtype=wp.vec3d), velrho: wp.array(dtype=wp.vec4
         return
     c = refill_code[i]
     k = code_zone(c)
-    j = n + slot[i]
-    pos[j] = pos[i] - zones.width[k] * zones.normal[k]
-    velrho[j] = wp.vec4(0.0, 0.0, 0.0, rho0)
-    code[j] = make_buffer(c, k, zones.iopt[k, OPT_BUFFER_BLOCK], False)
-    idp[j] = wp.uint32(next_id + slot[i])
+    put_buffer_row(pos, velrho, code, idp, n + slot[i], pos[i] - zones.width[k] * zones.normal[k],
+                   make_buffer(c, k, zones.iopt[k, OPT_BUFFER_BLOCK], False), next_id + slot[i], rho0)
 
 
 @wp.kernel
@@ -429,8 +436,5 @@ def append_advanced(qzone: wp.array(dtype=wp.int32), nq: int, due: wp.array(dtyp
     if t >= nq or due[t] == 0:
         return
     k = qzone[t]
-    j = first + slot[t]
-    pos[j] = due_pos[t]
-    velrho[j] = wp.vec4(0.0, 0.0, 0.0, rho0)
-    code[j] = make_buffer(fluid_code, k, zones.iopt[k, OPT_BUFFER_BLOCK], False)
-    idp[j] = wp.uint32(first_id + slot[t])
+    put_buffer_row(pos, velrho, code, idp, first + slot[t], due_pos[t],
+                   make_buffer(fluid_code, k, zones.iopt[k, OPT_BUFFER_BLOCK], False), first_id + slot[t], rho0)

@@ -7,6 +7,8 @@ with TFS > 0), each component clamped to +-0.1 dp with its sign kept.
 """
 
 # no `from __future__ import annotations`: Warp resolves struct annotations of @wp.func at definition time
+from dataclasses import dataclass
+
 import warp as wp
 
 
@@ -95,13 +97,12 @@ class ShiftFull:
 SHIFTING = {0: NoShifting, 1: ShiftNoBound, 2: ShiftNoFixed, 3: ShiftFull}
 
 
+@dataclass(frozen=True)
 class ConfinedShifting:
     """A zone's request for shifting in a run that has none of its own: the option class, ShiftCoef and ShiftTFS
     to use, and the boxes (lo, hi) [m] outside which the fluid is not shifted (the shifting pass confines it)."""
 
-    def __init__(self, option: type, coef: float, tfs: float, boxes: list) -> None:
-        self.option = option
-        self.coef = float(coef)
-        self.tfs = float(tfs)
-        self.boxes = list(boxes)
-
+    option: type
+    coef: float
+    tfs: float
+    boxes: list
