@@ -18,7 +18,7 @@ side. Two iterations exist (:class:`solver.passes.ForceTuning` picks one): cell 
 :func:`cell_range`: the cell offset is constant over each loop), or row by row ((2 sdiv + 1) rows in 2-D,
 (2 sdiv + 1)^2 in 3-D, :func:`row_offset`), each row's cells taken as ONE contiguous particle range (x is the fastest
 key index, sph-core.md 8.3; :func:`row_segment`), the neighbour's x cell offset then coming from the row's cell
-boundaries (:func:`unit_ox_full` / :func:`unit_ox_half`: two or four integer compares). :func:`stencil_unit`
+boundaries (a :class:`UnitCursor` steps through them: one inner loop per cell). :func:`stencil_unit`
 gives either kind of unit to the passes. A periodic x axis wraps the row,
 so there each cell is its own segment.
 """
@@ -238,7 +238,7 @@ def stencil_unit(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, u:
                  rows: int, cull: int, pl: wp.vec3, ks2: float, sdiv: int) -> StencilUnit:
     """Unit u of the neighbour loop around ``cell`` in key space ``space``: stencil cell u (``rows`` 0; u < nstencil)
     or segment u of the row-by-row iteration (``rows`` 1; u < nrows * nseg). A cell unit has no splits (its x offset
-    is ``unit[2]`` for every particle); a row unit's x offset comes from :func:`unit_ox_full` / :func:`unit_ox_half`.
+    is ``unit[2]`` for every particle); a row unit's cells are visited through :func:`unit_cursor`.
     ``rows``, ``cull`` and ``sdiv`` (= ``grid.sdiv``) are compile-time constants of the pass (``wp.static``).
 
     ``cull`` 1 skips what cannot hold a neighbour of the particle at cell-local ``pl`` within sqrt(ks2): cells (and
@@ -269,68 +269,41 @@ def stencil_unit(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, u:
 @wp.func
 def unit_offset(grid: Grid, su: StencilUnit) -> wp.vec3:
     """Offset [m] of a unit's cells from a's cell: exact for a cell unit; for a row unit the x part is the row's first
-    cell's (the pass adds the per-particle x offset, :func:`unit_ox_full` / :func:`unit_ox_half`)."""
+    cell's (:func:`cursor_frame` gives each cell's)."""
     return wp.vec3(float(su[2]) * grid.scell[0], float(su[7]) * grid.scell[1], float(su[8]) * grid.scell[2])
 
 
 @wp.func
-def unit_ox_full(su: StencilUnit, j: int) -> int:
-    """x cell offset of unit particle j, CellMode full (a row spans at most 3 cells)."""
-    return su[2] + wp.where(j >= su[3], 1, 0) + wp.where(j >= su[4], 1, 0)
-
-
-@wp.func
-def unit_ox_half(su: StencilUnit, j: int) -> int:
-    """x cell offset of unit particle j, cells of h (a row spans at most 5 cells)."""
-    return (su[2] + wp.where(j >= su[3], 1, 0) + wp.where(j >= su[4], 1, 0) + wp.where(j >= su[5], 1, 0)
-            + wp.where(j >= su[6], 1, 0))
-
-
-@wp.func
 def unit_frame(grid: Grid, su: StencilUnit, pl: wp.vec3) -> wp.vec3:
-    """a's cell-local position ``pl`` in the frame of the unit's first cell: the pair offset to unit particle b is
-    ``unit_frame - posl_b``."""
+    """a's cell-local position ``pl`` in the frame of the unit's first cell: the pair offset to unit particle b of that
+    cell is ``unit_frame - posl_b``."""
     return pl - unit_offset(grid, su)
 
 
-@wp.func
-def unit_frame_at(grid: Grid, su: StencilUnit, j: int, pl: wp.vec3, pu: wp.vec3, sdiv: int) -> wp.vec3:
-    """The frame of unit particle j's cell: a row unit's later cell (x changes; y, z as in ``pu``). ``sdiv`` is the
-    pass's compile-time ``grid.sdiv`` (picks :func:`unit_ox_half` or :func:`unit_ox_full`)."""
-    ox = unit_ox_full(su, j)
-    if sdiv == 2:
-        ox = unit_ox_half(su, j)
-    return wp.vec3(pl[0] - float(ox) * grid.scell[0], pu[1], pu[2])
+#: a unit's cell cursor: the current cell's first particle, the next four cell boundaries (the unit's end where the
+#: unit has no such cell), the unit's end, the current cell's x offset
+UnitCursor = wp.types.vector(length=7, dtype=wp.int32)
 
 
 @wp.func
-def unit_first_split(su: StencilUnit, rows: int) -> int:
-    """First particle index of a unit past its first cell: where a row unit's x offset first changes (a cell unit:
-    its end, the offset never changes)."""
-    if rows != 0:
-        return su[3]
-    return su[1]
+def unit_cursor(su: StencilUnit) -> UnitCursor:
+    """Cursor at a unit's first cell. The passes visit the unit cell by cell, each cell's particles
+    ``cursor[0] .. cursor[1]`` in one inner loop with the cell's frame fixed (:func:`cursor_frame`), while
+    ``cursor[0] < cursor[5]``; a cell unit is one cell, a row unit up to 2 sdiv + 1 (empty cells cost one step)."""
+    return UnitCursor(su[0], su[3], su[4], su[5], su[6], su[1], su[2])
 
 
 @wp.func
-def unit_next_split(su: StencilUnit, j: int) -> int:
-    """First cell boundary of a row unit after particle j (the unit's end past its last cell): the passes recompute
-    the x offset only there instead of at every particle (the boundaries are ascending)."""
-    n = su[1]
-    if su[6] > j:
-        n = su[6]
-    if su[5] > j:
-        n = su[5]
-    if su[4] > j:
-        n = su[4]
-    if su[3] > j:
-        n = su[3]
-    return n
+def cursor_next(c: UnitCursor) -> UnitCursor:
+    """The cursor at the unit's next cell (x offset + 1)."""
+    return UnitCursor(c[1], c[2], c[3], c[4], c[5], c[5], c[6] + 1)
 
 
-def unit_ox(cell_div: int):
-    """The x-offset function of a row unit for a cell division (``wp.static`` it into a pass)."""
-    return unit_ox_half if cell_div == 2 else unit_ox_full
+@wp.func
+def cursor_frame(grid: Grid, c: UnitCursor, pl: wp.vec3, pu: wp.vec3) -> wp.vec3:
+    """a's cell-local position ``pl`` in the frame of the cursor's cell (x from its offset; y, z as in the unit's
+    frame ``pu``, :func:`unit_frame`): the pair offset to a particle b of the cell is ``cursor_frame - posl_b``."""
+    return wp.vec3(pl[0] - float(c[6]) * grid.scell[0], pu[1], pu[2])
 
 
 @wp.kernel

@@ -24,12 +24,12 @@ from .neighbours import (
     Grid,
     cell_corner,
     cell_of,
+    cursor_frame,
+    cursor_next,
     in_any_box,
     stencil_unit,
-    unit_first_split,
+    unit_cursor,
     unit_frame,
-    unit_frame_at,
-    unit_next_split,
 )
 from .physics.ddt import DdtParams
 from .physics.eos import TaitParams, tait_pressure
@@ -205,22 +205,22 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2,
                                   wp.static(sdiv))
                 pu = unit_frame(grid, su, pl)  # the pair offset to candidate b is pu - posl_b
-                nextb = unit_first_split(su, wp.static(rows_i))
-                for j in range(su[0], su[1]):
-                    if j >= nextb:  # a row unit's next cell (empty cells are passed at once)
-                        pu = unit_frame_at(grid, su, j, pl, pu, wp.static(sdiv))
-                        nextb = unit_next_split(su, j)
-                    pb = load_vec4(posl, j)
-                    dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
-                    r2 = wp.dot(dx, dx)
-                    if not (r2 <= fp.ks2 and r2 >= 1.0e-18):
-                        continue
-                    fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
-                    vb4 = load_vec4(velrho, j)
-                    dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
-                    dot = wp.dot(dvel, dx)
-                    arho += fp.massf * dot * fac * (rhoa / vb4[3])
-                    vdt = wp.max(vdt, dot / (r2 + fp.eta2))
+                cur = unit_cursor(su)
+                while cur[0] < cur[5]:  # one inner loop per cell of the unit, whose frame is fixed over it
+                    pu = cursor_frame(grid, cur, pl, pu)
+                    for j in range(cur[0], cur[1]):
+                        pb = load_vec4(posl, j)
+                        dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
+                        r2 = wp.dot(dx, dx)
+                        if not (r2 <= fp.ks2 and r2 >= 1.0e-18):
+                            continue
+                        fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
+                        vb4 = load_vec4(velrho, j)
+                        dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
+                        dot = wp.dot(dvel, dx)
+                        arho += fp.massf * dot * fac * (rhoa / vb4[3])
+                        vdt = wp.max(vdt, dot / (r2 + fp.eta2))
+                    cur = cursor_next(cur)
             acerho[i] = wp.vec4(0.0, 0.0, 0.0, arho)
             viscdt[i] = vdt
             if wp.static(sps):
@@ -253,65 +253,65 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2,
                                   wp.static(sdiv))
                 pu = unit_frame(grid, su, pl)  # the pair offset to candidate b is pu - posl_b
-                nextb = unit_first_split(su, wp.static(rows_i))
-                for j in range(su[0], su[1]):
-                    if j >= nextb:  # a row unit's next cell (empty cells are passed at once)
-                        pu = unit_frame_at(grid, su, j, pl, pu, wp.static(sdiv))
-                        nextb = unit_next_split(su, j)
-                    pb = load_vec4(posl, j)
-                    dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
-                    r2 = wp.dot(dx, dx)
-                    # a miss leaves the loop body at once: with the terms under an `if`, Warp merges every
-                    # accumulator after it (one select each per candidate)
-                    if not (r2 <= fp.ks2 and r2 >= 1.0e-18):
-                        continue
-                    r = wp.sqrt(r2)
-                    fac = wp.static(fac_fn)(r, kp)
-                    fr = fac * dx
-                    vb4 = load_vec4(velrho, j)
-                    rhob = vb4[3]
-                    pressb = pb[3]
-                    dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
-                    # the pair's two reciprocals, shared by every term below: a division is a
-                    # special-function op on the GPU, and the terms would otherwise divide seven times
-                    orhob = 1.0 / rhob
-                    ore2 = 1.0 / (r2 + fp.eta2)
-                    volb = massb * orhob
-                    dot = wp.dot(dvel, dx)
-                    # continuity, rho_a V_b form (sph-core.md 3.1): m_b (v_ab . F r_ab) rho_a / rho_b
-                    arho += volb * (dot * fac) * rhoa
-                    vdt = wp.max(vdt, dot * ore2)
-                    # pressure term (+ tensile correction with the cubic kernel)
-                    p1 = (pressa + pressb) * (orhoa * orhob)
-                    if wp.static(tensile):
-                        p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
-                    ace = ace - (massb * p1) * fr
-                    ace = ace + wp.static(visc_fn)(dx, r2, ore2, dot, dvel, fac, rhoa, rhob, massb,
-                                                   viscof, vp)
-                    if wp.static(sps):
-                        g6 = g6 + wp.static(strain_fn)(dvel, fr, volb)
-                        tpair = taua
-                        if not wall:
-                            tpair = taua + tau[j]
-                        ace = ace + wp.static(stress_fn)(tpair, fr, massb)
-                    if wp.static(ddt_on):
-                        if wall:
-                            if wp.static(ddt_wall_cancel):
-                                ddt_cancel = 1
-                            if wp.static(ddt_wall_include):
+                cur = unit_cursor(su)
+                while cur[0] < cur[5]:  # one inner loop per cell of the unit, whose frame is fixed over it
+                    pu = cursor_frame(grid, cur, pl, pu)
+                    for j in range(cur[0], cur[1]):
+                        pb = load_vec4(posl, j)
+                        dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
+                        r2 = wp.dot(dx, dx)
+                        # a miss leaves the loop body at once: with the terms under an `if`, Warp merges every
+                        # accumulator after it (one select each per candidate)
+                        if not (r2 <= fp.ks2 and r2 >= 1.0e-18):
+                            continue
+                        r = wp.sqrt(r2)
+                        fac = wp.static(fac_fn)(r, kp)
+                        fr = fac * dx
+                        vb4 = load_vec4(velrho, j)
+                        rhob = vb4[3]
+                        pressb = pb[3]
+                        dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
+                        # the pair's two reciprocals, shared by every term below: a division is a
+                        # special-function op on the GPU, and the terms would otherwise divide seven times
+                        orhob = 1.0 / rhob
+                        ore2 = 1.0 / (r2 + fp.eta2)
+                        volb = massb * orhob
+                        dot = wp.dot(dvel, dx)
+                        # continuity, rho_a V_b form (sph-core.md 3.1): m_b (v_ab . F r_ab) rho_a / rho_b
+                        arho += volb * (dot * fac) * rhoa
+                        vdt = wp.max(vdt, dot * ore2)
+                        # pressure term (+ tensile correction with the cubic kernel)
+                        p1 = (pressa + pressb) * (orhoa * orhob)
+                        if wp.static(tensile):
+                            p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
+                        ace = ace - (massb * p1) * fr
+                        ace = ace + wp.static(visc_fn)(dx, r2, ore2, dot, dvel, fac, rhoa, rhob, massb,
+                                                       viscof, vp)
+                        if wp.static(sps):
+                            g6 = g6 + wp.static(strain_fn)(dvel, fr, volb)
+                            tpair = taua
+                            if not wall:
+                                tpair = taua + tau[j]
+                            ace = ace + wp.static(stress_fn)(tpair, fr, massb)
+                        if wp.static(ddt_on):
+                            if wall:
+                                if wp.static(ddt_wall_cancel):
+                                    ddt_cancel = 1
+                                if wp.static(ddt_wall_include):
+                                    ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, fac, rhoa, rhob, volb, dp)
+                            else:
                                 ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, fac, rhoa, rhob, volb, dp)
-                        else:
-                            ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, fac, rhoa, rhob, volb, dp)
-                    if wp.static(sh_on):
-                        if wall:
-                            if wp.static(sh_wall_cancel):
-                                sh_cancel = 1
-                            if wp.static(sh_wall_include):
+                        if wp.static(sh_on):
+                            if wall:
+                                if wp.static(sh_wall_cancel):
+                                    sh_cancel = 1
+                                if wp.static(sh_wall_include):
+                                    gradc = gradc + volb * fr
+                                    divr -= volb * wp.dot(dx, fr)
+                            else:
                                 gradc = gradc + volb * fr
                                 divr -= volb * wp.dot(dx, fr)
-                        else:
-                            gradc = gradc + volb * fr
-                            divr -= volb * wp.dot(dx, fr)
+                    cur = cursor_next(cur)
         if wp.static(two_d):
             ace = wp.vec3(ace[0], 0.0, ace[2])
         if wp.static(ddt_on):

@@ -6,15 +6,24 @@ import numpy as np
 import pytest
 import warp as wp
 
-from solver.neighbours import CellGrid, CellSort, Grid, cell_of, stencil_unit, unit_offset, unit_ox
+from solver.neighbours import (
+    CellGrid,
+    CellSort,
+    Grid,
+    cell_of,
+    cursor_frame,
+    cursor_next,
+    stencil_unit,
+    unit_cursor,
+    unit_frame,
+)
 from solver.passes import prepare_interaction
 from solver.physics.eos import Tait
 from solver.state import CI_NP, CI_NPB, CI_SIZE, TYPE_FIXED, TYPE_FLUID, ParticleState, make_code
 
 
 def _count_kernel(cell_div: int, rows: bool, cull: bool):
-    """Neighbour counter with the force pass's iteration (the same functions, the same x-offset rule)."""
-    ox_fn = unit_ox(cell_div)
+    """Neighbour counter with the force pass's iteration (the same functions: units, their cell cursor, frames)."""
     rows_i = int(rows)
     cull_i = int(cull)
 
@@ -35,15 +44,18 @@ def _count_kernel(cell_div: int, rows: bool, cull: bool):
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i),
                                   wp.vec3(pa[0], pa[1], pa[2]), ks2, wp.static(cell_div))
-                for j in range(su[0], su[1]):
-                    pb = posl[j]
-                    off = unit_offset(grid, su)
-                    if wp.static(rows):
-                        off = wp.vec3(float(wp.static(ox_fn)(su, j)) * grid.scell[0], off[1], off[2])
-                    dx = wp.vec3(pa[0] - pb[0], pa[1] - pb[1], pa[2] - pb[2]) - off
-                    r2 = wp.dot(dx, dx)
-                    if r2 <= ks2 and r2 >= 1.0e-18:
-                        cnt += 1
+                pl = wp.vec3(pa[0], pa[1], pa[2])
+                pu = unit_frame(grid, su, pl)
+                cur = unit_cursor(su)
+                while cur[0] < cur[5]:
+                    pu = cursor_frame(grid, cur, pl, pu)
+                    for j in range(cur[0], cur[1]):
+                        pb = posl[j]
+                        dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
+                        r2 = wp.dot(dx, dx)
+                        if r2 <= ks2 and r2 >= 1.0e-18:
+                            cnt += 1
+                    cur = cursor_next(cur)
         counts[i] = cnt
 
     return count_neighbours
