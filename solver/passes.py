@@ -164,11 +164,14 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     sh_wall_include = sh_on and shift.wall_rule == "include"
     sps = bool(visc.has_sps)
     tensile = bool(smooth.has_tensile)
+    zero_ok = bool(getattr(smooth, "finite_at_zero", False))
     two_d = dim == 2
     SmoothParams = smooth.Params
     fac_fn = smooth.fac
     tensile_fn = smooth.tensile
     visc_fn = visc.pair
+    visc_dx = bool(getattr(visc, "along_dx", False))
+    visc_dx_fn = getattr(visc, "pair_dx", None)
     ddt_fn = ddt.pair
     strain_fn = getattr(visc, "strain_pair", None)
     stress_fn = getattr(visc, "stress_pair", None)
@@ -212,7 +215,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                         pb = load_vec4(posl, j)
                         dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
                         r2 = wp.dot(dx, dx)
-                        if not (r2 <= fp.ks2 and r2 >= 1.0e-18):
+                        if not (r2 <= fp.ks2 and (r2 >= 1.0e-18 or wp.static(zero_ok))):
                             continue
                         fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
                         vb4 = load_vec4(velrho, j)
@@ -261,8 +264,9 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                         dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
                         r2 = wp.dot(dx, dx)
                         # a miss leaves the loop body at once: with the terms under an `if`, Warp merges every
-                        # accumulator after it (one select each per candidate)
-                        if not (r2 <= fp.ks2 and r2 >= 1.0e-18):
+                        # accumulator after it (one select each per candidate). The self-pair (r = 0) is only
+                        # excluded where F(0) is not finite: every term below is exactly 0 for r_ab = 0
+                        if not (r2 <= fp.ks2 and (r2 >= 1.0e-18 or wp.static(zero_ok))):
                             continue
                         r = wp.sqrt(r2)
                         fac = wp.static(fac_fn)(r, kp)
@@ -280,13 +284,18 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                         # continuity, rho_a V_b form (sph-core.md 3.1): m_b (v_ab . F r_ab) rho_a / rho_b
                         arho += volb * (dot * fac) * rhoa
                         vdt = wp.max(vdt, dot * ore2)
-                        # pressure term (+ tensile correction with the cubic kernel)
+                        # pressure term (+ tensile correction with the cubic kernel) and, with artificial
+                        # viscosity, the viscous term: both along r_ab, so one coefficient and one vector product
                         p1 = (pressa + pressb) * (orhoa * orhob)
                         if wp.static(tensile):
                             p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
-                        ace = ace - (massb * p1) * fr
-                        ace = ace + wp.static(visc_fn)(dx, r2, ore2, dot, dvel, fac, rhoa, rhob, massb,
-                                                       viscof, vp)
+                        cvisc = float(0.0)
+                        if wp.static(visc_dx):
+                            cvisc = wp.static(visc_dx_fn)(r2, ore2, dot, rhoa, rhob, massb, viscof, vp)
+                        ace = ace + ((cvisc - massb * p1) * fac) * dx
+                        if wp.static(not visc_dx):
+                            ace = ace + wp.static(visc_fn)(dx, r2, ore2, dot, dvel, fac, rhoa, rhob, massb,
+                                                           viscof, vp)
                         if wp.static(sps):
                             g6 = g6 + wp.static(strain_fn)(dvel, fr, volb)
                             tpair = taua

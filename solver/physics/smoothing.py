@@ -3,7 +3,8 @@
 Each class plays the "smoothing" role: ``name``/``xml`` as spelled in Case.xml (``Kernel`` 2 / 1), a ``Params``
 struct filled on the host by ``fill(params, h, dim)``, and static ``@wp.func`` members ``w(r, p)`` and
 ``fac(r, p)`` (F = (1/r) dW/dr, so grad_a W_ab = F r_ab) plus ``tensile`` for the cubic tensile correction.
-None of the functions tests the support; the caller accepts pairs with 1e-18 <= r^2 <= (2h)^2.
+None of the functions tests the support; the caller accepts pairs with r^2 <= (2h)^2, and r^2 >= 1e-18 unless
+``finite_at_zero`` (F(0) finite: the force pass then keeps the self-pair, whose every term is 0, and saves the test).
 """
 
 # no `from __future__ import annotations`: Warp resolves struct annotations of @wp.func at definition time
@@ -52,6 +53,7 @@ class Wendland:
     xml = 2
     enabled = True
     has_tensile = False
+    finite_at_zero = True
     Params = WendlandParams
     w = wendland_w
     fac = wendland_fac
@@ -126,6 +128,7 @@ class Cubic:
     xml = 1
     enabled = True
     has_tensile = True
+    finite_at_zero = False
     Params = CubicParams
     w = cubic_w
     fac = cubic_fac

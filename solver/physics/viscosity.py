@@ -5,7 +5,10 @@ Every class has the same static members so the force pass can call any of them t
 * ``pair(dx, r2, ore2, dot, dvel, fac, rhoa, rhob, massb, visco, p) -> vec3``: viscous acceleration of a from
   neighbour b (``dvel = v_a - v_b``, ``dot = dvel . dx``, ``ore2 = 1/(r^2 + eta2)``, both shared with the other
   pair terms so that the pass divides once; ``fac`` = F(r), ``visco`` = Visco or Visco*ViscoBoundFactor chosen by
-  the caller). Never called for a self-pair (the caller rejects r^2 < 1e-18).
+  the caller). With the Wendland kernel also called for the self-pair (r_ab = 0, dvel = 0: it must give 0).
+* ``along_dx``: the viscous acceleration lies along r_ab (artificial viscosity); then the pass calls
+  ``pair_dx(r2, ore2, dot, rhoa, rhob, massb, visco, p) -> float`` instead of ``pair``: the coefficient c of
+  ``c F r_ab``, which the pass adds to the pressure term's coefficient (one vector product per pair for both).
 * ``has_sps``: whether the SPS strain/stress members are used (``strain_pair``, ``tau``, ``stress_pair``).
 """
 
@@ -40,6 +43,16 @@ def artificial_pair(dx: wp.vec3, r2: float, ore2: float, dot: float, dvel: wp.ve
         pi_visc = (-visco * p.cs0 * amubar * 2.0 / (rhoa + rhob)) * massb
         return -pi_visc * fac * dx
     return wp.vec3(0.0)
+
+
+@wp.func
+def artificial_pair_dx(r2: float, ore2: float, dot: float, rhoa: float, rhob: float, massb: float, visco: float,
+                       p: ViscoParams) -> float:
+    """:func:`artificial_pair` as the coefficient c of c F r_ab (-m_b Pi_ab for approaching pairs, else 0)."""
+    if dot < 0.0:
+        amubar = p.h * dot * ore2
+        return (visco * p.cs0 * amubar * 2.0 / (rhoa + rhob)) * massb
+    return 0.0
 
 
 @wp.func
@@ -101,8 +114,10 @@ class Artificial:
     xml = 1
     enabled = True
     has_sps = False
+    along_dx = True
     Params = ViscoParams
     pair = artificial_pair
+    pair_dx = artificial_pair_dx
     fill = staticmethod(_fill)
 
 
@@ -113,6 +128,7 @@ class Laminar:
     xml = 3
     enabled = True
     has_sps = False
+    along_dx = False
     Params = ViscoParams
     pair = laminar_pair
     fill = staticmethod(_fill)
@@ -125,6 +141,7 @@ class LaminarSps:
     xml = 2
     enabled = True
     has_sps = True
+    along_dx = False
     Params = ViscoParams
     pair = laminar_pair
     strain_pair = sps_strain_pair
