@@ -117,15 +117,16 @@ def _wrap(c: int, n: int, periodic: int) -> int:
 
 @wp.func
 def cell_range(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, ox: int, oy: int, oz: int,
-               space: int) -> wp.vec2i:
+               space: int, per: int) -> wp.vec2i:
     """Particle index range [start, end) of the stencil cell ``cell + (ox, oy, oz)`` in key space ``space``.
 
     ``space`` is 0 for boundary particles and ``nct`` for fluid particles; an offset outside a non-periodic axis
     gives an empty range. The neighbour b of this cell is at ``posl_b + (ox, oy, oz) * scell`` in a's cell frame.
+    ``per`` is the grid's periodic axes as a compile-time mask (:func:`periodic_mask`).
     """
-    cx = _wrap(cell[0] + ox, grid.ncx, grid.px)
-    cy = _wrap(cell[1] + oy, grid.ncy, grid.py)
-    cz = _wrap(cell[2] + oz, grid.ncz, grid.pz)
+    cx = _wrap(cell[0] + ox, grid.ncx, per & 1)
+    cy = _wrap(cell[1] + oy, grid.ncy, per & 2)
+    cz = _wrap(cell[2] + oz, grid.ncz, per & 4)
     if cx < 0 or cy < 0 or cz < 0:
         return wp.vec2i(0, 0)
     k = space + cx + grid.ncx * (cy + grid.ncy * cz)
@@ -185,23 +186,23 @@ def row_window(grid: Grid, pl: wp.vec3, ks2: float, oy: int, oz: int) -> wp.vec2
 
 @wp.func
 def row_segment(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, oy: int, oz: int, space: int,
-                seg: int, window: wp.vec2i) -> RowRange:
+                seg: int, window: wp.vec2i, per: int) -> RowRange:
     """Particle range of segment ``seg`` (< nseg) of the stencil row ``(oy, oz)`` around ``cell`` in key space ``space``.
 
     ``space`` is 0 for boundary particles and ``nct`` for fluid particles. Without a periodic x axis the row is one
     segment: cells ``cx + window[0] .. cx + window[1]`` (the whole stencil width, or :func:`row_window`'s reach)
     clipped to the grid, consecutive keys; with one, each wrapped cell is a segment. A row outside a non-periodic y/z
-    axis, or with an empty window, is empty.
+    axis, or with an empty window, is empty. ``per``: the periodic axes, a compile-time mask (:func:`periodic_mask`).
     """
-    cy = _wrap(cell[1] + oy, grid.ncy, grid.py)
-    cz = _wrap(cell[2] + oz, grid.ncz, grid.pz)
+    cy = _wrap(cell[1] + oy, grid.ncy, per & 2)
+    cz = _wrap(cell[2] + oz, grid.ncz, per & 4)
     if cy < 0 or cz < 0:
         return RowRange()
     row = space + grid.ncx * (cy + grid.ncy * cz)
     xlo = int(0)
     xhi = int(0)
     oxlo = int(0)
-    if grid.px != 0:
+    if (per & 1) != 0:
         oxlo = seg - grid.sdiv
         if oxlo < window[0] or oxlo > window[1]:
             return RowRange()
@@ -218,52 +219,79 @@ def row_segment(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, oy:
     if start == end:
         # an empty row (most boundary rows around a fluid particle): its cell boundaries are not needed
         return RowRange(start, end, oxlo, end, end, end, end, 0)
-    s1 = end
-    s2 = end
-    s3 = end
-    s4 = end
-    if xlo + 1 <= xhi:
-        s1 = load_i32(begin, row + xlo + 1)
-    if xlo + 2 <= xhi:
-        s2 = load_i32(begin, row + xlo + 2)
-    if xlo + 3 <= xhi:
-        s3 = load_i32(begin, row + xlo + 3)
-    if xlo + 4 <= xhi:
-        s4 = load_i32(begin, row + xlo + 4)
+    # the next cells' first indices, loaded without a branch: past the row's last cell begin[] is >= end (keys
+    # ascend), so min(., end) gives end there, and row + xlo + 4 <= 2 nct + 3 stays inside begin[]
+    s1 = wp.min(load_i32(begin, row + xlo + 1), end)
+    s2 = wp.min(load_i32(begin, row + xlo + 2), end)
+    s3 = wp.min(load_i32(begin, row + xlo + 3), end)
+    s4 = wp.min(load_i32(begin, row + xlo + 4), end)
     return RowRange(start, end, oxlo, s1, s2, s3, s4, 0)
 
 
-@wp.func
-def stencil_unit(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, u: int, space: int,
-                 rows: int, cull: int, pl: wp.vec3, ks2: float, sdiv: int) -> StencilUnit:
-    """Unit u of the neighbour loop around ``cell`` in key space ``space``: stencil cell u (``rows`` 0; u < nstencil)
-    or segment u of the row-by-row iteration (``rows`` 1; u < nrows * nseg). A cell unit has no splits (its x offset
-    is ``unit[2]`` for every particle); a row unit's cells are visited through :func:`unit_cursor`.
-    ``rows``, ``cull`` and ``sdiv`` (= ``grid.sdiv``) are compile-time constants of the pass (``wp.static``).
+#: where a unit of the neighbour loop lies and which part of it can hold neighbours: a row unit (oy, oz, first and
+#: last x offset of :func:`row_window`, segment), a cell unit (ox, oy, oz, 1 when culled, 0)
+UnitWindow = wp.types.vector(length=5, dtype=wp.int32)
 
-    ``cull`` 1 skips what cannot hold a neighbour of the particle at cell-local ``pl`` within sqrt(ks2): cells (and
-    the ends of rows) farther than the reach, from the cell bounds, before any begin[] load (:func:`row_window`).
+
+def periodic_mask(periodic) -> int:
+    """The periodic axes (x, y, z flags) as the compile-time mask the stencil functions take: 1 x, 2 y, 4 z."""
+    return int(bool(periodic[0])) | (int(bool(periodic[1])) << 1) | (int(bool(periodic[2])) << 2)
+
+
+@wp.func
+def stencil_window(grid: Grid, u: int, rows: int, cull: int, pl: wp.vec3, ks2: float, sdiv: int,
+                   per: int) -> UnitWindow:
+    """Unit u's place in the stencil and its reach for the particle at cell-local ``pl`` (the same in both key
+    spaces: a pass can compute it once per unit and take the fluid and the boundary range with :func:`stencil_range`).
+
+    ``rows`` 0: stencil cell u < nstencil; ``rows`` 1: segment u < nrows * nseg of the row-by-row iteration.
+    ``cull`` 1 puts out of reach what cannot hold a neighbour within sqrt(ks2): cells, and the ends of rows, farther
+    than the reach from the cell bounds, before any begin[] load (:func:`row_window`). ``rows``, ``cull``, ``sdiv``
+    (= ``grid.sdiv``) and ``per`` (:func:`periodic_mask`) are compile-time constants of the pass (``wp.static``).
     """
     if rows != 0:
         r = u
         seg = int(0)
-        if grid.nseg != 1:  # a periodic x axis: one segment per wrapped cell
+        if (per & 1) != 0:  # a periodic x axis: one segment per wrapped cell
             r = u / grid.nseg
             seg = u % grid.nseg
         oyz = row_offset(grid, r, sdiv)
         window = wp.vec2i(-sdiv, sdiv)
         if cull != 0:
             window = row_window(grid, pl, ks2, oyz[0], oyz[1])
-        rr = row_segment(grid, begin, cell, oyz[0], oyz[1], space, seg, window)
-        return StencilUnit(rr[0], rr[1], rr[2], rr[3], rr[4], rr[5], rr[6], oyz[0], oyz[1], 0)
+        return UnitWindow(oyz[0], oyz[1], window[0], window[1], seg)
     o = stencil_offset(grid, u, sdiv)
+    culled = int(0)
     if cull != 0:
         d = wp.vec3(_slab_gap(pl[0], o[0], grid.scell[0]), _slab_gap(pl[1], o[1], grid.scell[1]),
                     _slab_gap(pl[2], o[2], grid.scell[2]))
         if wp.dot(d, d) > ks2 * 1.0002:
-            return StencilUnit(0, 0, o[0], 0, 0, 0, 0, o[1], o[2], 0)
-    rng = cell_range(grid, begin, cell, o[0], o[1], o[2], space)
-    return StencilUnit(rng[0], rng[1], o[0], rng[1], rng[1], rng[1], rng[1], o[1], o[2], 0)
+            culled = 1
+    return UnitWindow(o[0], o[1], o[2], culled, 0)
+
+
+@wp.func
+def stencil_range(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, w: UnitWindow, space: int,
+                  rows: int, per: int) -> StencilUnit:
+    """The particles of unit ``w`` (:func:`stencil_window`) around ``cell`` in key space ``space`` (0 boundary,
+    ``nct`` fluid). A cell unit has no splits (its x offset is ``unit[2]`` for every particle); a row unit's cells
+    are visited through :func:`unit_cursor`."""
+    if rows != 0:
+        rr = row_segment(grid, begin, cell, w[0], w[1], space, w[4], wp.vec2i(w[2], w[3]), per)
+        return StencilUnit(rr[0], rr[1], rr[2], rr[3], rr[4], rr[5], rr[6], w[0], w[1], 0)
+    if w[3] != 0:
+        return StencilUnit(0, 0, w[0], 0, 0, 0, 0, w[1], w[2], 0)
+    rng = cell_range(grid, begin, cell, w[0], w[1], w[2], space, per)
+    return StencilUnit(rng[0], rng[1], w[0], rng[1], rng[1], rng[1], rng[1], w[1], w[2], 0)
+
+
+@wp.func
+def stencil_unit(grid: Grid, begin: wp.array(dtype=wp.int32), cell: wp.vec3i, u: int, space: int,
+                 rows: int, cull: int, pl: wp.vec3, ks2: float, sdiv: int, per: int) -> StencilUnit:
+    """Unit u of the neighbour loop around ``cell`` in key space ``space``: :func:`stencil_window`, then
+    :func:`stencil_range`."""
+    return stencil_range(grid, begin, cell, stencil_window(grid, u, rows, cull, pl, ks2, sdiv, per), space, rows,
+                         per)
 
 
 @wp.func

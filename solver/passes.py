@@ -27,6 +27,7 @@ from .neighbours import (
     cursor_frame,
     cursor_next,
     in_any_box,
+    periodic_mask,
     stencil_unit,
     unit_cursor,
     unit_frame,
@@ -127,24 +128,28 @@ _FORCE_PASSES: dict[tuple, object] = {}
 
 
 def force_key(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
-              tuning: ForceTuning = DEFAULT_TUNING) -> tuple:
-    """Cache key of a force variant: option names, dimension, cell mode and tuning (structure only, no numbers)."""
-    return ("force", smooth.name, visc.name, ddt.name, shift.name, boundary.name, int(dim), int(cell_div), tuning)
+              tuning: ForceTuning = DEFAULT_TUNING, periodic: tuple = (False, False, False)) -> tuple:
+    """Cache key of a force variant: option names, dimension, cell mode, tuning and periodic axes (structure only,
+    no numbers)."""
+    return ("force", smooth.name, visc.name, ddt.name, shift.name, boundary.name, int(dim), int(cell_div), tuning,
+            periodic_mask(periodic))
 
 
 def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
-               tuning: ForceTuning = DEFAULT_TUNING):
+               tuning: ForceTuning = DEFAULT_TUNING, periodic: tuple = (False, False, False)):
     """Return the interaction kernel for option classes (smoothing, viscosity, DDT, shifting, boundary), dim, cell
-    mode (``cell_div`` 1 = full, 2 = half) and :class:`ForceTuning`.
+    mode (``cell_div`` 1 = full, 2 = half), :class:`ForceTuning` and the grid's periodic axes (x, y, z flags: a
+    compile-time part of the neighbour loop, so a grid without periodic axes pays no wrap tests).
 
     Kernel arguments: ``grid, begin, pos, ctl_i, posl, velrho, tau, fp, kp, vp, dp, acerho, viscdt, tau_new,
     shift``. Gather form (sph-core.md 8.3): each particle sums its own neighbours, no atomics. Boundary particles
     (the first npb) get only the continuity rate over fluid neighbours; fluid particles get a (no gravity, a_y = 0
     in 2-D), drho/dt with DDT, the viscous dt term, SPS tau (written to ``tau_new``) and the shifting sums.
     """
-    key = force_key(smooth, visc, ddt, shift, boundary, dim, cell_div, tuning)
+    key = force_key(smooth, visc, ddt, shift, boundary, dim, cell_div, tuning, periodic)
     if key in _FORCE_PASSES:
         return _FORCE_PASSES[key]
+    per = periodic_mask(periodic)
     rows = tuning.loop == "rows"
     rows_i = int(rows)
     cull_i = int(tuning.cull)
@@ -206,7 +211,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
             # wall particle: continuity over fluid neighbours only, m_b = m_f (sph-core.md 3.1)
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2,
-                                  wp.static(sdiv))
+                                  wp.static(sdiv), wp.static(per))
                 pu = unit_frame(grid, su, pl)  # the pair offset to candidate b is pu - posl_b
                 cur = unit_cursor(su)
                 while cur[0] < cur[5]:  # one inner loop per cell of the unit, whose frame is fixed over it
@@ -254,7 +259,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 viscof = vp.visco_bound
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2,
-                                  wp.static(sdiv))
+                                  wp.static(sdiv), wp.static(per))
                 pu = unit_frame(grid, su, pl)  # the pair offset to candidate b is pu - posl_b
                 cur = unit_cursor(su)
                 while cur[0] < cur[5]:  # one inner loop per cell of the unit, whose frame is fixed over it

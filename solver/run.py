@@ -290,7 +290,8 @@ class Simulation:
         Tait.fill(self.eos_params, c.b, c.rho0, c.gamma)
 
         self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, shifting,
-                                       config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
+                                       config.boundary_option, c.dim, self.cells.cell_div, self.tuning,
+                                       self.cells.periodic)
         self.use_shift = int(shifting.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
         self._no_box = wp.zeros(1, dtype=wp.vec3d, device=self.device)

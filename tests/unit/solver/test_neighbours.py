@@ -13,6 +13,7 @@ from solver.neighbours import (
     cell_of,
     cursor_frame,
     cursor_next,
+    periodic_mask,
     stencil_unit,
     unit_cursor,
     unit_frame,
@@ -22,7 +23,7 @@ from solver.physics.eos import Tait
 from solver.state import CI_NP, CI_NPB, CI_SIZE, TYPE_FIXED, TYPE_FLUID, ParticleState, make_code
 
 
-def _count_kernel(cell_div: int, rows: bool, cull: bool):
+def _count_kernel(cell_div: int, rows: bool, cull: bool, per: int):
     """Neighbour counter with the force pass's iteration (the same functions: units, their cell cursor, frames)."""
     rows_i = int(rows)
     cull_i = int(cull)
@@ -43,7 +44,7 @@ def _count_kernel(cell_div: int, rows: bool, cull: bool):
             space = grid.nct * (1 - side)
             for u in range(nunits):
                 su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i),
-                                  wp.vec3(pa[0], pa[1], pa[2]), ks2, wp.static(cell_div))
+                                  wp.vec3(pa[0], pa[1], pa[2]), ks2, wp.static(cell_div), wp.static(per))
                 pl = wp.vec3(pa[0], pa[1], pa[2])
                 pu = unit_frame(grid, su, pl)
                 cur = unit_cursor(su)
@@ -61,7 +62,8 @@ def _count_kernel(cell_div: int, rows: bool, cull: bool):
     return count_neighbours
 
 
-_COUNT = {(d, r, c): _count_kernel(d, r, c) for d in (1, 2) for r in (False, True) for c in (False, True)}
+_COUNT = {(d, r, c, p): _count_kernel(d, r, c, p) for d in (1, 2) for r in (False, True) for c in (False, True)
+          for p in (0, 1, 4)}
 
 
 def _brute_counts(pos: np.ndarray, ks: float, period: np.ndarray, scale: float) -> np.ndarray:
@@ -77,11 +79,13 @@ def _brute_counts(pos: np.ndarray, ks: float, period: np.ndarray, scale: float) 
 @pytest.mark.parametrize("rows", [False, True], ids=["cells", "rows"])
 @pytest.mark.parametrize("cell_div", [1, 2], ids=["full", "half"])
 @pytest.mark.parametrize("dim", [2, 3])
-@pytest.mark.parametrize("periodic_x", [False, True], ids=["open", "periodic_x"])
-def test_neighbours_match_brute_force(device, dim, periodic_x, cell_div, rows, cull):
+@pytest.mark.parametrize("periodic", ["open", "x", "z"])
+def test_neighbours_match_brute_force(device, dim, periodic, cell_div, rows, cull):
     """Every particle finds exactly the particles within 2h (pairs within 1e-5 of the radius may go either way),
-    with cells of 2h and of h, cell by cell and row by row, with and without culling by the cell bounds."""
-    rng = np.random.default_rng(1 + dim + 2 * periodic_x)
+    with cells of 2h and of h, cell by cell and row by row, with and without culling by the cell bounds, without a
+    periodic axis, periodic in x (a row wraps: one segment per cell) and periodic in z (rows wrap as a whole)."""
+    axis = {"open": None, "x": 0, "z": 2}[periodic]
+    rng = np.random.default_rng(1 + dim + 2 * (axis or 0))
     n = 400 if dim == 2 else 700
     ks = 0.05
     lo, hi = np.array([1000.0, 0.0, -1.0]), np.array([1000.37, 0.3, -0.8])  # far from the origin (precision)
@@ -89,13 +93,14 @@ def test_neighbours_match_brute_force(device, dim, periodic_x, cell_div, rows, c
         hi[1] = 0.0
     pos = lo + rng.random((n, 3)) * (hi - lo)
     ptype = np.where(rng.random(n) < 0.3, TYPE_FIXED, TYPE_FLUID).astype(np.uint32)
-    dmin = lo - (0.0 if periodic_x else 0.01) * np.array([1, 0, 1])
-    dmax = hi + 0.01 * np.array([0 if periodic_x else 1, 0, 1])
-    if periodic_x:
-        dmin[0], dmax[0] = lo[0], hi[0]
+    dmin = lo - 0.01 * np.array([1, 0, 1])
+    dmax = hi + 0.01 * np.array([1, 0, 1])
+    if axis is not None:
+        dmin[axis], dmax[axis] = lo[axis], hi[axis]
     if dim == 3:
         dmin[1], dmax[1] = lo[1] - 0.01, hi[1] + 0.01
-    cells = CellGrid(dmin, dmax, ks / cell_div, dim, (periodic_x, False, False), cell_div)
+    flags = tuple(ax == axis for ax in range(3))
+    cells = CellGrid(dmin, dmax, ks / cell_div, dim, flags, cell_div)
     st = ParticleState(n, {"verlet"}, device)
     st.n = n
     perm = rng.permutation(n)
@@ -111,7 +116,7 @@ def test_neighbours_match_brute_force(device, dim, periodic_x, cell_div, rows, c
     wp.launch(prepare_interaction, dim=n, inputs=[cells.grid, st.pos, st.velrho, ep, ctl_i, st.posl],
               device=device)
     counts = wp.zeros(n, dtype=wp.int32, device=device)
-    wp.launch(_COUNT[(cell_div, rows, cull)], dim=n, inputs=[cells.grid, sorter.begin, st.pos, st.posl, ks * ks, n, counts],
+    wp.launch(_COUNT[(cell_div, rows, cull, periodic_mask(flags))], dim=n, inputs=[cells.grid, sorter.begin, st.pos, st.posl, ks * ks, n, counts],
               device=device)
     ci = ctl_i.numpy()
     assert ci[CI_NP] == n and ci[CI_NPB] == int((ptype == TYPE_FIXED).sum())
