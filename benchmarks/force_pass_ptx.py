@@ -5,15 +5,24 @@ The force pass is bound by the instructions it issues (Nsight Compute, docs/PERF
 on the per-candidate and per-neighbour paths is what a change must show before it is timed on a GPU. PTX is NVRTC's
 optimised output before ptxas; the SASS the GPU runs (``benchmarks/gpu_session.sh sass``) follows it closely.
 
+With ``--sass`` the PTX is also assembled for sm_90 by a ``ptxas`` at least as new as NVRTC (``--ptxas``, default
+``$PTXAS`` or the one on PATH) and disassembled by ``cuobjdump`` (``--cuobjdump``, ``$CUOBJDUMP``): registers,
+spilled bytes and, per SASS loop, its instructions, special-function ops (MUFU) and local-memory (spill) accesses:
+the code the GPU runs, still without a GPU (ptxas and cuobjdump come in NVIDIA's nvidia-cuda-nvcc and
+nvidia-cuda-cuobjdump wheels).
+
 Usage::
 
-    python3 benchmarks/force_pass_ptx.py [--tune loop=rows,cull=1] [--out DIR] [--dump]
+    python3 benchmarks/force_pass_ptx.py [--tune loop=rows,cull=1] [--out DIR] [--dump] [--sass]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
+import shutil
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -63,21 +72,61 @@ def analyse(ptx: str) -> dict:
             "loops": sorted(loops, key=lambda x: x["instructions"])}
 
 
+def sass(ptx_path: Path, ptxas: str, cuobjdump: str) -> dict:
+    """Assemble the PTX for sm_90 and analyse the SASS: ptxas's resource line and every backward-branch loop."""
+    text = ptx_path.read_bytes().replace(b"\0", b"")  # NVRTC's PTX ends in a NUL that ptxas rejects
+    clean = ptx_path.with_suffix(".clean.ptx")
+    clean.write_bytes(text)
+    cubin = ptx_path.with_suffix(".cubin")
+    res = subprocess.run([ptxas, "-arch=sm_90", "-v", str(clean), "-o", str(cubin)], capture_output=True, text=True,
+                         check=False)
+    if res.returncode != 0:
+        raise SystemExit(f"ptxas failed: {res.stderr.strip()[-400:]}")
+    info = " ".join(line.split("info    : ")[-1].strip() for line in res.stderr.splitlines()
+                    if "registers" in line or "spill" in line)
+    dump = subprocess.run([cuobjdump, "-sass", str(cubin)], capture_output=True, text=True, check=True).stdout
+    code = []  # (address, instruction)
+    for line in dump.splitlines():
+        m = re.match(r"\s*/\*([0-9a-f]{4,})\*/\s+(.*?)\s*;", line)
+        if m:
+            code.append((int(m.group(1), 16), m.group(2)))
+    index = {addr: k for k, (addr, _) in enumerate(code)}
+    loops = []
+    for k, (addr, ins) in enumerate(code):
+        m = re.search(r"\bBRA\b.*?(0x[0-9a-f]+)", ins)
+        if m and int(m.group(1), 16) < addr and int(m.group(1), 16) in index:
+            body = [i for _, i in code[index[int(m.group(1), 16)]:k + 1]]
+            loops.append({"start": hex(int(m.group(1), 16)), "instructions": len(body),
+                          "mufu": sum("MUFU" in i for i in body),
+                          "local": sum(bool(re.search(r"\b(LDL|STL)\b", i)) for i in body)})
+    return {"resources": info, "instructions": len(code), "loops": sorted(loops, key=lambda x: x["instructions"])}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--tune", default="", help="ForceTuning, e.g. loop=rows,cull=1 (default: the defaults)")
     ap.add_argument("--out", default=None, help="keep the .cu and .ptx here")
     ap.add_argument("--dump", action="store_true", help="print the PTX")
+    ap.add_argument("--sass", action="store_true", help="also assemble it and analyse the SASS (see above)")
+    ap.add_argument("--ptxas", default=os.environ.get("PTXAS") or shutil.which("ptxas") or "ptxas")
+    ap.add_argument("--cuobjdump", default=os.environ.get("CUOBJDUMP") or shutil.which("cuobjdump") or "cuobjdump")
     a = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="ptx_") as tmp:
         out = Path(a.out) if a.out else Path(tmp)
-        ptx = compile_ptx(a.tune, out).read_text(encoding="utf-8")
+        ptx_path = compile_ptx(a.tune, out)
+        ptx = ptx_path.read_text(encoding="utf-8")
+        sass_report = sass(ptx_path, a.ptxas, a.cuobjdump) if a.sass else None
     if a.dump:
         print(ptx)
     r = analyse(ptx)
     print(f"PTX instructions: {r['instructions']}, special-function ops: {r['sfu']}")
     for loop in r["loops"]:
         print(f"  loop {loop['label']}: {loop['instructions']} instructions, {loop['sfu']} special-function ops")
+    if sass_report:
+        print(f"SASS (sm_90): {sass_report['instructions']} instructions; {sass_report['resources']}")
+        for loop in sass_report["loops"]:
+            print(f"  loop at {loop['start']}: {loop['instructions']} instructions, {loop['mufu']} MUFU, "
+                  f"{loop['local']} local-memory accesses")
     return 0
 
 
