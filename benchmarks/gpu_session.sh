@@ -6,7 +6,8 @@
 #   dambreak              vectors/CaseDambreak (GenCase 5.4 output) to TimeMax on the GPU, dam front per 0.1 s
 #   spheric:DP:N[:MODE[:TUNE]]  SPHERIC Test 2 at dp DP, N timed steps (N = full: the whole 4 s); MODE full|half (cell
 #                         mode), TUNE a ForceTuning (loop=rows,fast_math=1,min_blocks=4); the case is generated once per dp
-#   base:DP:N             the same with the solver of an older commit unpacked in scratch_dev/base (A/B, same card)
+#   base:DP:N             the same with the solver of an older commit unpacked in scratch_dev/base (A/B, same card);
+#                         base@NAME:DP:N the one unpacked in scratch_dev/NAME (a second variant in the same call)
 #   ncu:DP[:MODE[:TUNE]]       Nsight Compute on one force-pass launch of SPHERIC Test 2 at dp DP (speed of light,
 #                         occupancy, launch stats, memory workload), after the spheric stage generated the case
 #   sphericrun:DP:TMAX:TOUT  SPHERIC Test 2 through the command line (warpsph -gpu) to TMAX s, PARTs every TOUT s,
@@ -71,8 +72,9 @@ for f in files[::10]:
     print(f"{f[-13:]}  front x={part.pos[fluid, 0].max():.4f} m  fluid={int(fluid.sum())}")
 PY
       ;;
-    spheric:*|base:*)
+    spheric:*|base:*|base@*)
       IFS=: read -r kind dp n mode tune <<< "$stage"
+      basedir=scratch_dev/base; [ "${kind#base@}" != "$kind" ] && { basedir=scratch_dev/${kind#base@}; kind=base; }
       work=/tmp/sph_$dp
       steps="--steps $n"; [ "$n" = full ] && steps="--full"
       extra=""
@@ -80,7 +82,7 @@ PY
       [ -n "${tune:-}" ] && extra="$extra --tune $tune"
       spheric_case "$dp" "$work" || continue
       if [ "$kind" = base ]; then
-        (cd scratch_dev/base && PYTHONPATH=$PWD:${PYTHONPATH#$ROOT:} timeout ${SPHERIC_TIMEOUT:-150} python3 benchmarks/spheric_test2.py \
+        (cd "$basedir" && PYTHONPATH=$PWD:${PYTHONPATH#$ROOT:} timeout ${SPHERIC_TIMEOUT:-150} python3 benchmarks/spheric_test2.py \
           --dp "$dp" $steps ${SPHERIC_ARGS:-} --case "$work/out/SphericTest2" --json "$RES/$tag.json" > "$RES/log_$tag.txt" 2>&1)
       else
         timeout ${SPHERIC_TIMEOUT:-150} python3 benchmarks/spheric_test2.py --dp "$dp" $steps $extra ${SPHERIC_ARGS:-} --case "$work/out/SphericTest2" \
