@@ -28,7 +28,9 @@ from .neighbours import (
     cursor_next,
     in_any_box,
     periodic_mask,
+    stencil_range,
     stencil_unit,
+    stencil_window,
     unit_cursor,
     unit_frame,
 )
@@ -248,18 +250,20 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         taua = vec6()
         if wp.static(sps):
             taua = tau[i]
-        for side in range(2):
-            wall = side == 1
-            space = grid.nct
-            massb = fp.massf
-            viscof = vp.visco
-            if wall:
-                space = 0
-                massb = fp.massb
-                viscof = vp.visco_bound
-            for u in range(nunits):
-                su = stencil_unit(grid, begin, cell, u, space, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2,
-                                  wp.static(sdiv), wp.static(per))
+        for u in range(nunits):
+            # the unit's reach once for both key spaces, then its fluid and its boundary particles
+            win = stencil_window(grid, u, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2, wp.static(sdiv),
+                                 wp.static(per))
+            for side in range(2):
+                wall = side == 1
+                space = grid.nct
+                massb = fp.massf
+                viscof = vp.visco
+                if wall:
+                    space = 0
+                    massb = fp.massb
+                    viscof = vp.visco_bound
+                su = stencil_range(grid, begin, cell, win, space, wp.static(rows_i), wp.static(per))
                 pu = unit_frame(grid, su, pl)  # the pair offset to candidate b is pu - posl_b
                 cur = unit_cursor(su)
                 while cur[0] < cur[5]:  # one inner loop per cell of the unit, whose frame is fixed over it

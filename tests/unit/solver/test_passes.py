@@ -52,28 +52,30 @@ def test_wall_particles_only_continuity(device):
 
 @pytest.mark.parametrize("mode", ["full", "half"])
 @pytest.mark.parametrize("dim", [2, 3])
-def test_row_and_cell_loops_are_bit_identical(device, dim, mode):
-    """The two iterations of ForceTuning, with or without culling, visit the same neighbours in the same order with
-    the same arithmetic: bit for bit on the CPU; on CUDA the compiler contracts the loop shapes into different FMAs
-    (1e-6 relative)."""
+def test_row_and_cell_loops_agree(device, dim, mode):
+    """The two iterations of ForceTuning visit the same neighbours: culling skips candidates out of reach only (the
+    same pairs in the same order, bit for bit on the CPU); cells and rows sum them in another order (a unit's fluid
+    and then its boundary particles, unit by unit), so they agree to float rounding: 1e-5 of the largest value (the
+    pair terms of a hydrostatic tank are 10-100 times their sum, and float32 rounds each to 6e-8; 1e-6 measured on
+    the CPU); on CUDA the compiler also contracts the loop shapes into different FMAs."""
     from solver_cases import tank_case
 
     from solver.passes import ForceTuning
 
-    out = []
+    out = {}
     for loop, cull in (("cells", False), ("rows", False), ("cells", True), ("rows", True)):
         cfg, ini = tank_case(dim=dim, nx=12, nz=8, ny=5, params={"DensityDT": "1", "CellMode": mode})
         sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(loop=loop, search_div=0, cull=cull))
         assert sim.cells.cell_div == (2 if mode == "half" else 1)
         sim.interact()
-        out.append(sim.state.download("acerho").astype(np.float64))
-    assert np.abs(out[0]).max() > 0
-    for other in out[1:]:  # culling skips candidates out of reach only: the same pairs in the same order
-        if device == "cpu":
-            assert np.array_equal(out[0], other)
-        else:
-            for k in range(4):
-                assert np.abs(out[0][:, k] - other[:, k]).max() <= 1e-6 * max(np.abs(out[0][:, k]).max(), 1e-3)
+        out[loop, cull] = sim.state.download("acerho").astype(np.float64)
+    ref = out["cells", False]
+    assert np.abs(ref).max() > 0
+    for (loop, cull), other in out.items():
+        if device == "cpu" and cull:
+            assert np.array_equal(out[loop, False], other)
+        for k in range(4):
+            assert np.abs(ref[:, k] - other[:, k]).max() <= 1e-5 * max(np.abs(ref[:, k]).max(), 1e-3)
 
 
 def test_force_tuning_parse():
