@@ -179,6 +179,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     visc_fn = visc.pair
     visc_dx = bool(getattr(visc, "along_dx", False))
     visc_dx_fn = getattr(visc, "pair_dx", None)
+    visc_scale_fn = getattr(visc, "dx_scale", None)
     ddt_fn = ddt.pair
     strain_fn = getattr(visc, "strain_pair", None)
     stress_fn = getattr(visc, "stress_pair", None)
@@ -263,6 +264,10 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                     space = 0
                     massb = fp.massb
                     viscof = vp.visco_bound
+                mpa = massb * orhoa
+                vscale = float(0.0)
+                if wp.static(visc_dx):
+                    vscale = wp.static(visc_scale_fn)(massb, viscof, vp)
                 su = stencil_range(grid, begin, cell, win, space, wp.static(rows_i), wp.static(per))
                 pu = unit_frame(grid, su, pl)  # the pair offset to candidate b is pu - posl_b
                 cur = unit_cursor(su)
@@ -295,13 +300,14 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                         vdt = wp.max(vdt, dot * ore2)
                         # pressure term (+ tensile correction with the cubic kernel) and, with artificial
                         # viscosity, the viscous term: both along r_ab, so one coefficient and one vector product
-                        p1 = (pressa + pressb) * (orhoa * orhob)
+                        # m_b (p_a + p_b) / (rho_a rho_b), m_b / rho_a taken out of the loop
+                        pm = (pressa + pressb) * (mpa * orhob)
                         if wp.static(tensile):
-                            p1 = p1 + wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
+                            pm = pm + massb * wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
                         cvisc = float(0.0)
                         if wp.static(visc_dx):
-                            cvisc = wp.static(visc_dx_fn)(r2, ore2, dot, rhoa, rhob, massb, viscof, vp)
-                        ace = ace + ((cvisc - massb * p1) * fac) * dx
+                            cvisc = wp.static(visc_dx_fn)(ore2, dot, rhoa, rhob, vscale)
+                        ace = ace + ((cvisc - pm) * fac) * dx
                         if wp.static(not visc_dx):
                             ace = ace + wp.static(visc_fn)(dx, r2, ore2, dot, dvel, fac, rhoa, rhob, massb,
                                                            viscof, vp)

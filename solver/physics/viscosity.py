@@ -7,8 +7,9 @@ Every class has the same static members so the force pass can call any of them t
   pair terms so that the pass divides once; ``fac`` = F(r), ``visco`` = Visco or Visco*ViscoBoundFactor chosen by
   the caller). With the Wendland kernel also called for the self-pair (r_ab = 0, dvel = 0: it must give 0).
 * ``along_dx``: the viscous acceleration lies along r_ab (artificial viscosity); then the pass calls
-  ``pair_dx(r2, ore2, dot, rhoa, rhob, massb, visco, p) -> float`` instead of ``pair``: the coefficient c of
-  ``c F r_ab``, which the pass adds to the pressure term's coefficient (one vector product per pair for both).
+  ``pair_dx(ore2, dot, rhoa, rhob, scale) -> float`` instead of ``pair``: the coefficient c of ``c F r_ab``, which
+  the pass adds to the pressure term's coefficient (one vector product per pair for both), with the pair-independent
+  factor ``scale = dx_scale(massb, visco, p)`` computed once per neighbour range.
 * ``has_sps``: whether the SPS strain/stress members are used (``strain_pair``, ``tau``, ``stress_pair``).
 """
 
@@ -46,12 +47,17 @@ def artificial_pair(dx: wp.vec3, r2: float, ore2: float, dot: float, dvel: wp.ve
 
 
 @wp.func
-def artificial_pair_dx(r2: float, ore2: float, dot: float, rhoa: float, rhob: float, massb: float, visco: float,
-                       p: ViscoParams) -> float:
-    """:func:`artificial_pair` as the coefficient c of c F r_ab (-m_b Pi_ab for approaching pairs, else 0)."""
+def artificial_dx_scale(massb: float, visco: float, p: ViscoParams) -> float:
+    """The pair-independent factor of :func:`artificial_pair_dx`: 2 alpha c0 h m_b."""
+    return 2.0 * visco * p.cs0 * p.h * massb
+
+
+@wp.func
+def artificial_pair_dx(ore2: float, dot: float, rhoa: float, rhob: float, scale: float) -> float:
+    """:func:`artificial_pair` as the coefficient c of c F r_ab: -m_b Pi_ab = scale v.r/(r^2+eta2) / (rho_a + rho_b)
+    for approaching pairs (``scale`` from :func:`artificial_dx_scale`), else 0."""
     if dot < 0.0:
-        amubar = p.h * dot * ore2
-        return (visco * p.cs0 * amubar * 2.0 / (rhoa + rhob)) * massb
+        return scale * (dot * ore2) / (rhoa + rhob)
     return 0.0
 
 
@@ -118,6 +124,7 @@ class Artificial:
     Params = ViscoParams
     pair = artificial_pair
     pair_dx = artificial_pair_dx
+    dx_scale = artificial_dx_scale
     fill = staticmethod(_fill)
 
 
