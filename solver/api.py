@@ -387,7 +387,7 @@ def _loop(req, cfg, sim, writer, runlog, progress, blocks, info, head, restart_s
     t = sim.tuning
     runlog(f"Force pass: {t.loop} loop, search cells of {'2h' if sim.cells.cell_div == 1 else 'h'}"
            f"{', culled' if t.cull else ''}; CUDA fast math {'on' if t.fast_math else 'off'}, launch bounds "
-           + (f"(256, {t.min_blocks})" if t.min_blocks else "none") + " (WARPSPH_FORCE_TUNING, docs/SOLVER.md)")
+           + (f"(256, {sim.force_blocks})" if sim.force_blocks else "none") + " (WARPSPH_FORCE_TUNING, docs/SOLVER.md)")
     if restart_state is not None:
         runlog(f"Restart from PART {req.partbegin[0]} of {req.partbegin[2]} (t={restart_state.time:.9g} s, "
                f"step {restart_state.step}, exact={'yes' if restart_state.exact else 'no'})")

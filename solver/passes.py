@@ -64,7 +64,7 @@ class ForceTuning:
             per stencil row (consecutive keys), the neighbour's x cell offset from the row's cell boundaries.
         fast_math: CUDA fast math (approximate division, sqrt, exp/log) in the force pass; no effect on the CPU.
         min_blocks: CUDA ``__launch_bounds__(256, min_blocks)``: caps the registers so that ``min_blocks`` blocks of
-            256 threads fit on one SM (0: the compiler's choice).
+            256 threads fit on one SM (0: the compiler's choice; -1, the default: per variant, :func:`launch_blocks`).
         cull: skip the stencil cells (cell loop) or row ends (row loop) that the cell bounds put out of reach of the
             particle, before loading their begin[] entries (same neighbours; fewer candidates).
         search_div: cells per 2h of the neighbour-search grid: 2 (cells of h), 1 (cells of 2h) or 0 (as CellMode).
@@ -76,7 +76,7 @@ class ForceTuning:
 
     loop: str = "rows"
     fast_math: bool = True
-    min_blocks: int = 4
+    min_blocks: int = -1
     search_div: int = 2
     cull: bool = True
 
@@ -102,6 +102,16 @@ class ForceTuning:
             else:
                 raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div or cull")
         return cls(**kw)
+
+
+def launch_blocks(tuning: ForceTuning, visc, shift) -> int:
+    """The blocks per SM the force pass is compiled for: ``tuning.min_blocks``, or with -1 6 (at most 40 registers,
+    75 % occupancy: SPHERIC Test 2's variant on an H100, interaction 5.24 ms against 5.92 with 4, 5.40 with 5 and 6.35
+    with 7, docs/PERFORMANCE.md) unless the variant has the SPS or shifting sums, which keep 4 (64 registers): their
+    extra accumulators spill inside the neighbour loop below 64 (SASS); they have not been timed with more blocks."""
+    if tuning.min_blocks >= 0:
+        return int(tuning.min_blocks)
+    return 4 if (visc.has_sps or shift.enabled) else 6
 
 
 #: the measured-fastest tuning on CUDA (the dataclass defaults)
@@ -159,8 +169,9 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     kernel_options = {"module": "unique", "enable_backward": False}
     if tuning.fast_math:
         kernel_options["module_options"] = {"fast_math": True}
-    if tuning.min_blocks > 0:
-        kernel_options["launch_bounds"] = (256, int(tuning.min_blocks))
+    blocks = launch_blocks(tuning, visc, shift)
+    if blocks > 0:
+        kernel_options["launch_bounds"] = (256, blocks)
 
     wall_ddt = ddt.wall_rule(boundary.wall_kind)
     ddt_on = bool(ddt.enabled)

@@ -33,6 +33,7 @@ from .passes import (
     default_tuning,
     force_pass,
     hand_over_tau,
+    launch_blocks,
     prepare_interaction,
     shifting_displacement,
 )
@@ -292,6 +293,7 @@ class Simulation:
         self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, shifting,
                                        config.boundary_option, c.dim, self.cells.cell_div, self.tuning,
                                        self.cells.periodic)
+        self.force_blocks = launch_blocks(self.tuning, config.viscosity, shifting)
         self.use_shift = int(shifting.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
         self._no_box = wp.zeros(1, dtype=wp.vec3d, device=self.device)

@@ -90,6 +90,21 @@ def test_force_tuning_parse():
         ForceTuning.parse("loop=tiles")
 
 
+def test_launch_blocks_per_variant():
+    """-1 (the default) compiles SPHERIC's kind of variant for 6 blocks of 256 per SM, SPS and shifting variants for 4
+    (their accumulators spill below 64 registers); an explicit value is kept."""
+    from solver.passes import ForceTuning, launch_blocks
+    from solver.physics.shifting import NoShifting, ShiftFull
+    from solver.physics.viscosity import Artificial, LaminarSps
+
+    assert ForceTuning().min_blocks == -1
+    assert launch_blocks(ForceTuning(), Artificial, NoShifting) == 6
+    assert launch_blocks(ForceTuning(), LaminarSps, NoShifting) == 4
+    assert launch_blocks(ForceTuning(), Artificial, ShiftFull) == 4
+    assert launch_blocks(ForceTuning(min_blocks=5), LaminarSps, ShiftFull) == 5
+    assert launch_blocks(ForceTuning(min_blocks=0), Artificial, NoShifting) == 0
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_cell_mode_half_gives_the_same_interaction(device, dim):
     """Cells of h (CellMode half, 5-cell rows) find the same neighbours as cells of 2h: every interaction output
