@@ -105,13 +105,17 @@ class ForceTuning:
 
 
 def launch_blocks(tuning: ForceTuning, visc, shift) -> int:
-    """The blocks per SM the force pass is compiled for: ``tuning.min_blocks``, or with -1 6 (at most 40 registers,
-    75 % occupancy: SPHERIC Test 2's variant on an H100, interaction 5.24 ms against 5.92 with 4, 5.40 with 5 and 6.35
-    with 7, docs/PERFORMANCE.md) unless the variant has the SPS or shifting sums, which keep 4 (64 registers): their
-    extra accumulators spill inside the neighbour loop below 64 (SASS); they have not been timed with more blocks."""
+    """The blocks of 256 threads per SM the force pass is compiled for: ``tuning.min_blocks``, or with -1 (default)
+    the most whose register cap keeps the unrolled neighbour loop free of spills (SASS, ``benchmarks/force_pass_ptx.py
+    --sass``): 6 (40 registers) for SPHERIC Test 2's kind of variant, measured on an H100 (interaction 5.24 ms
+    against 5.40 with 5, 5.92 with 4, 6.35 with 7 or 8, whose 32 registers spill in the loop; docs/PERFORMANCE.md);
+    5 (48 registers) with the shifting sums, whose loop spills at 40 (not timed); 4 with SPS, whose six extra
+    accumulators spill even at 64 (not timed either)."""
     if tuning.min_blocks >= 0:
         return int(tuning.min_blocks)
-    return 4 if (visc.has_sps or shift.enabled) else 6
+    if visc.has_sps:
+        return 4
+    return 5 if shift.enabled else 6
 
 
 #: the measured-fastest tuning on CUDA (the dataclass defaults)

@@ -91,8 +91,8 @@ def test_force_tuning_parse():
 
 
 def test_launch_blocks_per_variant():
-    """-1 (the default) compiles SPHERIC's kind of variant for 6 blocks of 256 per SM, SPS and shifting variants for 4
-    (their accumulators spill below 64 registers); an explicit value is kept."""
+    """-1 (the default) compiles SPHERIC's kind of variant for 6 blocks of 256 per SM, shifting variants for 5 and SPS
+    variants for 4 (the most at which their neighbour loops do not spill); an explicit value is kept."""
     from solver.passes import ForceTuning, launch_blocks
     from solver.physics.shifting import NoShifting, ShiftFull
     from solver.physics.viscosity import Artificial, LaminarSps
@@ -100,7 +100,8 @@ def test_launch_blocks_per_variant():
     assert ForceTuning().min_blocks == -1
     assert launch_blocks(ForceTuning(), Artificial, NoShifting) == 6
     assert launch_blocks(ForceTuning(), LaminarSps, NoShifting) == 4
-    assert launch_blocks(ForceTuning(), Artificial, ShiftFull) == 4
+    assert launch_blocks(ForceTuning(), Artificial, ShiftFull) == 5
+    assert launch_blocks(ForceTuning(), LaminarSps, ShiftFull) == 4
     assert launch_blocks(ForceTuning(min_blocks=5), LaminarSps, ShiftFull) == 5
     assert launch_blocks(ForceTuning(min_blocks=0), Artificial, NoShifting) == 0
 
