@@ -92,7 +92,8 @@ PY
 import json, sys
 r = json.load(open(sys.argv[1]))
 print(f"  n={r['particles']} steps={r['steps_measured']} ms/step={r['ms_per_step']:.3f} "
-      f"(without PART 0: {r.get('ms_per_step_without_part0', float('nan')):.3f}) steps4s={r['steps_for_4s']} "
+      f"(without PART 0: {r.get('ms_per_step_without_part0', float('nan')):.3f}, "
+      f"without PARTs: {r.get('ms_per_step_without_parts', float('nan')):.3f}) steps4s={r['steps_for_4s']} "
       f"peak={r['peak_gpu_mem_bytes']} B/p={r['bytes_per_particle'] and round(r['bytes_per_particle'], 1)}")
 print("  pieces " + ", ".join(f"{k}={v:.3f}" for k, v in r.get("pieces_ms", {}).items())
       + f"; one PART's host copy {r.get('output_ms_per_part', float('nan')):.1f} ms")

@@ -142,6 +142,9 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, overrides: 
         "particles": n, "fluid": int(info.case_nfluid), "bound": int(info.nbound),
         "steps_measured": done, "simulated_time_s": t_sim, "wall_s": wall, "ms_per_step": ms,
         "ms_per_step_without_part0": 1000.0 * wall_no_part0 / max(done, 1),
+        # the steady step: the wall time less every PART's host copy, each taken as long as the one timed after the
+        # run (a short run holds two, PART 0 and the last, ~0.35 s each at 5 M particles on an H100)
+        "ms_per_step_without_parts": (1000.0 * wall - nparts[0] * output_ms) / max(done, 1),
         "whole_run": steps is None, "parts_copied": nparts[0], "timeout_s": cfg.time_out,
         "steps_for_4s": done if steps is None else (int(np.ceil(4.0 / dt_mean)) if dt_mean > 0 else None),
         "steps_for_4s_is_estimate": steps is not None,
