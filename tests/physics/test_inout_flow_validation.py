@@ -47,8 +47,13 @@ def _plane(x: float, zmax: float) -> ControlPlane:
 def test_duct_delivered_flow_and_balance(device):
     """(a) 2-D duct (0.1 m, 10 particles across), velocity inlet 0.5 m/s -> outlet, deliver mode, 2 s.
 
-    After the spin-up (one transit, 1 s): delivered flow at the control plane within 1 % of U H over [1, 2] s; in -
-    out - dN between two control planes within 0.5 % of the inflow (exact counts).
+    After the spin-up (one transit, 1 s), over [1, 2] s: the zone's net release (released - returned, counted
+    exactly) within 1 % of U H; the control plane 4h downstream of the inlet plus the growth of the fluid between the
+    inlet and the plane within 1 % (what passed the plane and what stayed before it: nothing lost on the way); the
+    plane alone within 2 %, since its ~60 upstream particles pass in columns of 10 whose phase against the plane
+    moves its least-squares rate by about half a percent (18025fb: plane 0.9943, zone 1.0001; a rounding-level
+    change of the force pass, 51d0587, moved the plane to 0.9896 and the zone to 1.00001); in - out - dN between
+    two control planes within 0.5 % of the inflow (exact counts).
     """
     u, tmax = 0.5, 2.0
     cfg, init, g = duct(dp=DP, length=0.5, u=u, params={"TimeMax": str(tmax), "TimeOut": "0.1"})
@@ -59,17 +64,26 @@ def test_duct_delivered_flow_and_balance(device):
     x_in, x_out = 0.5 * DP + 4 * h, g["xout"] - 0.5 * DP - 4 * h
     cp_in, cp_out = _plane(x_in, 1.0), _plane(x_out, 1.0)
     between = FluidCounter(1, lo=(x_in, -1, -1), hi=(x_out, 1, 1))
-    sim = Simulation(cfg, init, device, zones=[zones, cp_in, cp_out, between])
-    sim.run(on_part=lambda s: None)
+    upstream = FluidCounter(1, lo=(-1, -1, -1), hi=(x_in, 1, 1))  # between the inlet and the first plane
+    released: list[tuple[float, int]] = []
+    sim = Simulation(cfg, init, device, zones=[zones, cp_in, cp_out, between, upstream])
+    sim.run(on_part=lambda s: released.append((float(s.time), zones.flows[0].net)))
     q = u * g["height"]
     q_cp = cp_in.flow(1.0, tmax, DP * DP)
+    q_stored = upstream.rate(1.0, tmax) * DP * DP
+    tr, nr = (np.asarray(v, float) for v in zip(*released, strict=True))
+    m = (tr >= 1.0) & (tr <= tmax)
+    q_zone = float(np.polyfit(tr[m], nr[m], 1)[0]) * DP * DP
     t = np.asarray(between.times)
     i0 = int(np.searchsorted(t, 1.0))
     d_in = cp_in.crossed(t[-1]) - cp_in.crossed(t[i0])
     d_out = cp_out.crossed(t[-1]) - cp_out.crossed(t[i0])
     d_n = between.counts[-1] - between.counts[i0]
-    _record(test="duct", device=device, mode="deliver", q_ratio=q_cp / q, balance=(d_in - d_out - d_n) / d_in)
-    assert abs(q_cp / q - 1.0) < 0.01, f"delivered {q_cp:.6g}, imposed {q:.6g}"
+    _record(test="duct", device=device, mode="deliver", q_ratio=q_cp / q, q_zone_ratio=q_zone / q,
+            q_plane_stored_ratio=(q_cp + q_stored) / q, balance=(d_in - d_out - d_n) / d_in)
+    assert abs(q_zone / q - 1.0) < 0.01, f"released {q_zone:.6g}, imposed {q:.6g}"
+    assert abs((q_cp + q_stored) / q - 1.0) < 0.01, f"plane {q_cp:.6g} + stored {q_stored:.6g}, imposed {q:.6g}"
+    assert abs(q_cp / q - 1.0) < 0.02, f"delivered {q_cp:.6g}, imposed {q:.6g}"
     assert abs(d_in - d_out - d_n) <= 0.005 * d_in
 
 
