@@ -143,6 +143,14 @@ def default_tuning(device: Any = None) -> ForceTuning:
 _FORCE_PASSES: dict[tuple, object] = {}
 
 
+@wp.func
+def in_support(r2: float, ks2: float, keep_self: int) -> bool:
+    """Whether a candidate at squared distance r2 is a neighbour: r^2 <= (2h)^2 and, unless ``keep_self`` (a
+    compile-time 1 for kernels whose F(0) is finite: every pair term is exactly 0 for r_ab = 0, so the self-pair
+    needs no test), r^2 >= 1e-18 as in DualSPHysics."""
+    return r2 <= ks2 and (keep_self != 0 or r2 >= 1.0e-18)
+
+
 def force_key(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
               tuning: ForceTuning = DEFAULT_TUNING, periodic: tuple = (False, False, False)) -> tuple:
     """Cache key of a force variant: option names, dimension, cell mode, tuning and periodic axes (structure only,
@@ -186,7 +194,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
     sh_wall_include = sh_on and shift.wall_rule == "include"
     sps = bool(visc.has_sps)
     tensile = bool(smooth.has_tensile)
-    zero_ok = bool(getattr(smooth, "finite_at_zero", False))
+    zero_i = int(bool(getattr(smooth, "finite_at_zero", False)))
     two_d = dim == 2
     SmoothParams = smooth.Params
     fac_fn = smooth.fac
@@ -238,7 +246,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                         pb = load_vec4(posl, j)
                         dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
                         r2 = wp.dot(dx, dx)
-                        if not (r2 <= fp.ks2 and (r2 >= 1.0e-18 or wp.static(zero_ok))):
+                        if not in_support(r2, fp.ks2, wp.static(zero_i)):
                             continue
                         fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
                         vb4 = load_vec4(velrho, j)
@@ -293,9 +301,8 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                         dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
                         r2 = wp.dot(dx, dx)
                         # a miss leaves the loop body at once: with the terms under an `if`, Warp merges every
-                        # accumulator after it (one select each per candidate). The self-pair (r = 0) is only
-                        # excluded where F(0) is not finite: every term below is exactly 0 for r_ab = 0
-                        if not (r2 <= fp.ks2 and (r2 >= 1.0e-18 or wp.static(zero_ok))):
+                        # accumulator after it (one select each per candidate)
+                        if not in_support(r2, fp.ks2, wp.static(zero_i)):
                             continue
                         r = wp.sqrt(r2)
                         fac = wp.static(fac_fn)(r, kp)

@@ -35,18 +35,6 @@ class ViscoParams:
 
 
 @wp.func
-def artificial_pair(dx: wp.vec3, r2: float, ore2: float, dot: float, dvel: wp.vec3, fac: float, rhoa: float,
-                    rhob: float, massb: float, visco: float, p: ViscoParams) -> wp.vec3:
-    """Monaghan (1992): only for approaching pairs, Pi = -alpha c0 mu / rhobar, mu = h v.r/(r^2+eta2)."""
-    if dot < 0.0:
-        amubar = p.h * dot * ore2
-        # 1/rhobar = 2/(rho_a + rho_b)
-        pi_visc = (-visco * p.cs0 * amubar * 2.0 / (rhoa + rhob)) * massb
-        return -pi_visc * fac * dx
-    return wp.vec3(0.0)
-
-
-@wp.func
 def artificial_dx_scale(massb: float, visco: float, p: ViscoParams) -> float:
     """The pair-independent factor of :func:`artificial_pair_dx`: 2 alpha c0 h m_b."""
     return 2.0 * visco * p.cs0 * p.h * massb
@@ -54,11 +42,20 @@ def artificial_dx_scale(massb: float, visco: float, p: ViscoParams) -> float:
 
 @wp.func
 def artificial_pair_dx(ore2: float, dot: float, rhoa: float, rhob: float, scale: float) -> float:
-    """:func:`artificial_pair` as the coefficient c of c F r_ab: -m_b Pi_ab = scale v.r/(r^2+eta2) / (rho_a + rho_b)
-    for approaching pairs (``scale`` from :func:`artificial_dx_scale`), else 0."""
+    """Monaghan (1992) as the coefficient c of the acceleration c F r_ab: only for approaching pairs,
+    -m_b Pi_ab with Pi = -alpha c0 mu / rhobar, mu = h v.r/(r^2+eta2), 1/rhobar = 2/(rho_a + rho_b), i.e.
+    scale v.r/(r^2+eta2) / (rho_a + rho_b) (``scale`` from :func:`artificial_dx_scale`); else 0."""
     if dot < 0.0:
         return scale * (dot * ore2) / (rhoa + rhob)
     return 0.0
+
+
+@wp.func
+def artificial_pair(dx: wp.vec3, r2: float, ore2: float, dot: float, dvel: wp.vec3, fac: float, rhoa: float,
+                    rhob: float, massb: float, visco: float, p: ViscoParams) -> wp.vec3:
+    """The artificial viscous acceleration as a vector (the common ``pair`` signature; the force pass uses
+    :func:`artificial_pair_dx`)."""
+    return (artificial_pair_dx(ore2, dot, rhoa, rhob, artificial_dx_scale(massb, visco, p)) * fac) * dx
 
 
 @wp.func
