@@ -107,6 +107,8 @@ print(f"  n={r['particles']} steps={r['steps_measured']} ms/step={r['ms_per_step
       f"peak={r['peak_gpu_mem_bytes']} B/p={r['bytes_per_particle'] and round(r['bytes_per_particle'], 1)}")
 print("  pieces " + ", ".join(f"{k}={v:.3f}" for k, v in r.get("pieces_ms", {}).items())
       + f"; one PART's host copy {r.get('output_ms_per_part', float('nan')):.1f} ms")
+if r.get("sort_ops_ms"):
+    print(f"  sort ops (rows held {r.get('sort_rows_held', 0)}) " + ", ".join(f"{k}={v:.3f}" for k, v in r["sort_ops_ms"].items()))
 PY
       ;;
     sphericlate:*)

@@ -84,12 +84,46 @@ def _time_parts(sim, device: str, reps: int) -> dict[str, float]:
     return out
 
 
+def _op_name(op) -> str:
+    """A recorded operation's name: the kernel's key (``wp.launch(record_cmd=True)``) or the function's name."""
+    launch = getattr(op, "__self__", None)
+    if launch is not None and hasattr(launch, "kernel"):
+        return str(launch.kernel.key).replace("_make_gather__locals__", "")
+    return getattr(getattr(op, "func", op), "__name__", "op")
+
+
+def _time_sort_ops(sim, device: str, reps: int) -> dict[str, float]:
+    """ms per operation of one cell sort (keys, radix sort, begin[], each field's gather and copy back, the
+    pre-interaction pass), in order: the sort's record timed as growing prefixes, each op's cost the difference of
+    two prefixes (an op repeated alone would see input it never sees in a run, e.g. already sorted keys). The
+    gathers take the fields in ``state.sorted_fields()`` order. Leaves the state scrambled: call it last."""
+    import warp as wp
+
+    ops = sim.launcher.record(lambda: sim._sort_launches(True))
+    out: dict[str, float] = {}
+    prev = 0.0
+    for m in range(1, len(ops) + 1):
+        for op in ops[:m]:
+            op()
+        wp.synchronize_device(device)
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            for op in ops[:m]:
+                op()
+        wp.synchronize_device(device)
+        t = 1000.0 * (time.perf_counter() - t0) / reps
+        out[f"{m - 1:02d}_{_op_name(ops[m - 1])}"] = t - prev
+        prev = t
+    return out
+
+
 def measure(case: Path, device: str, steps: int | None, warmup: int, overrides: dict[str, str] | None = None,
-            tuning=None, reps: int = 20, partbegin: tuple[int, Path] | None = None) -> dict:
+            tuning=None, reps: int = 20, partbegin: tuple[int, Path] | None = None, sort_reps: int = 50) -> dict:
     """Run the case and time it; ``steps`` None runs the whole TimeMax; ``overrides`` are solver options
     (e.g. ``{"CellMode": "half"}``) as the command line would give them; ``tuning`` a ForceTuning; ``partbegin``
     (N, data folder) starts from that run's Part_N instead of the case (``-partbegin``): the pieces of a late,
-    splashed state rather than the still column of the first steps."""
+    splashed state rather than the still column of the first steps; ``sort_reps`` repetitions of each prefix of the
+    cell sort's operations (0: not timed)."""
     import numpy as np
     import warp as wp
 
@@ -142,6 +176,7 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, overrides: 
     pieces = _time_parts(sim, device, reps) if resumable and reps > 0 else {}
     if pieces:
         pieces["rest_of_step"] = ms - sum(pieces.values())
+    sort_ops = _time_sort_ops(sim, device, sort_reps) if pieces and sort_reps > 0 else {}
     dt_mean = t_sim / max(done, 1)
     return {
         "device": str(wp.get_device(device).name) if device.startswith("cuda") else "cpu",
@@ -160,6 +195,8 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, overrides: 
         "bytes_per_particle": (peak / n) if peak else None,
         "tuning": str(getattr(sim, "tuning", "")),
         "pieces_ms": pieces,
+        "sort_ops_ms": sort_ops, "sorted_fields": [f.name for f in sim.state.sorted_fields()],
+        "sort_rows_held": int(getattr(sim.neighbours, "held", 0)),
         "output_ms_per_part": output_ms,
         "output_ms_per_step": output_ms * nparts[0] / max(done, 1),
     }
@@ -180,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default=None, help="write the result here (default: stdout)")
     ap.add_argument("--generate-only", action="store_true", help="only generate the case (with --workdir)")
     ap.add_argument("--reps", type=int, default=20, help="repetitions of each piece timed alone (0: none)")
+    ap.add_argument("--sort-reps", type=int, default=50,
+                    help="repetitions of each prefix of the cell sort's operations, timed op by op (0: none)")
     ap.add_argument("--partbegin", nargs=2, metavar=("N", "DIR"), default=None,
                     help="start from Part_N in DIR (a run of this case) instead of the case's initial state")
     a = ap.parse_args(argv)
@@ -198,7 +237,8 @@ def main(argv: list[str] | None = None) -> int:
         work.mkdir(parents=True, exist_ok=True)
         case = Path(a.case) if a.case else generate(a.dp, work, _find_template(a.template))
         res = measure(case, a.device, None if a.full else a.steps, a.warmup, overrides=overrides, tuning=tuning,
-                      reps=a.reps, partbegin=(int(a.partbegin[0]), Path(a.partbegin[1])) if a.partbegin else None)
+                      reps=a.reps, partbegin=(int(a.partbegin[0]), Path(a.partbegin[1])) if a.partbegin else None,
+                      sort_reps=a.sort_reps)
     res["dp"] = a.dp
     res["tune"] = a.tune
     pub = PUBLISHED.get(a.dp)

@@ -5,7 +5,9 @@ Layout (as DualSPHysics): sort key = linear cell index ``cx + ncx*(cy + ncy*cz)`
 records them) and ``2 nct + 1`` for inactive particles (inlet buffers) and ``2 nct + 2`` for dead ones (excluded and already
 reported, or deleted by an inout zone: cut off at the next snapshot). One ``wp.utils.radix_sort_pairs`` orders the
 keys; ``begin[k]`` (CSR, one binary search per key) gives the particle range of key k, so ``np = begin[2 nct]`` and
-``npb = begin[nct]``; then every sorted state array is gathered through the permutation. The keys are not kept: the
+``npb = begin[nct]``; then every sorted state array is gathered through the permutation. When every boundary particle
+is fixed, the sorts after the first leave the boundary block where it is and sort only the rows after it
+(:meth:`CellSort.hold_boundary`: the same order, fewer rows). The keys are not kept: the
 passes take a particle's cell from its position (:func:`cell_of`, as the key was computed), so the keys' bytes serve
 the gathers (``solver.state`` work block).
 
@@ -335,10 +337,11 @@ def cursor_frame(grid: Grid, c: UnitCursor, pl: wp.vec3, pu: wp.vec3) -> wp.vec3
 
 
 @wp.kernel
-def compute_keys(grid: Grid, pos: wp.array(dtype=wp.vec3d), code: wp.array(dtype=wp.uint32),
+def compute_keys(grid: Grid, pos: wp.array(dtype=wp.vec3d), code: wp.array(dtype=wp.uint32), base: int,
                  keys: wp.array(dtype=wp.int32), vals: wp.array(dtype=wp.int32)):
-    """Sort key and identity value of every held particle."""
-    i = wp.tid()
+    """Sort key and identity value of the particles from row ``base`` on (entry t: row ``base + t``)."""
+    t = wp.tid()
+    i = base + t
     c = int(code[i])
     key = 0
     if (c & DEAD_BIT) != 0:
@@ -352,15 +355,16 @@ def compute_keys(grid: Grid, pos: wp.array(dtype=wp.vec3d), code: wp.array(dtype
         key = cell[0] + grid.ncx * (cell[1] + grid.ncy * cell[2])
         if (c & TYPE_MASK) == TYPE_FLUID:
             key = key + grid.nct
-    keys[i] = key
-    vals[i] = i
+    keys[t] = key
+    vals[t] = i
 
 
 @wp.kernel
-def compute_begin(keys: wp.array(dtype=wp.int32), n: int, nct: int, min_fluid: int, check_stop: int,
-                  begin: wp.array(dtype=wp.int32), ctl_i: wp.array(dtype=wp.int32)):
-    """begin[k] = first sorted index with key >= k (lower bound); np, npb; MinFluidStop freeze at step ends."""
-    k = wp.tid()
+def compute_begin(keys: wp.array(dtype=wp.int32), n: int, base: int, kfirst: int, nct: int, min_fluid: int,
+                  check_stop: int, begin: wp.array(dtype=wp.int32), ctl_i: wp.array(dtype=wp.int32)):
+    """begin[k] = base + first index of the n sorted keys >= k (lower bound), for k >= kfirst; np, npb; MinFluidStop
+    freeze at step ends. ``base``: rows held in place before the sorted ones (:meth:`CellSort.hold_boundary`)."""
+    k = kfirst + wp.tid()
     lo = int(0)
     hi = n
     while lo < hi:
@@ -369,11 +373,11 @@ def compute_begin(keys: wp.array(dtype=wp.int32), n: int, nct: int, min_fluid: i
             lo = mid + 1
         else:
             hi = mid
-    begin[k] = lo
+    begin[k] = base + lo
     if k == nct:
-        ctl_i[CI_NPB] = lo
+        ctl_i[CI_NPB] = base + lo
     if k == 2 * nct:
-        ctl_i[CI_NP] = lo
+        ctl_i[CI_NP] = base + lo
     if k == 2 * nct + 1 and check_stop != 0:
         # number of fluid = begin[2 nct] - begin[nct]; computed by thread 2nct+1 from its own searches
         lo_f = int(0)
@@ -393,7 +397,7 @@ def compute_begin(keys: wp.array(dtype=wp.int32), n: int, nct: int, min_fluid: i
             else:
                 hi_e = mid
         nfluid = lo_e - lo_f
-        if nfluid < min_fluid or lo_e == 0:
+        if nfluid < min_fluid or base + lo_e == 0:
             ctl_i[CI_FROZEN] = 1
             ctl_i[CI_STOP] = 1
 
@@ -497,7 +501,12 @@ class CellGrid:
 
 
 class CellSort:
-    """Device cell sort of one :class:`~solver.state.ParticleState`: keys, radix sort, gather, begin[]."""
+    """Device cell sort of one :class:`~solver.state.ParticleState`: keys, radix sort, gather, begin[].
+
+    Attributes:
+        begin: the CSR cell begin array (:attr:`CellGrid.nkeys` entries).
+        held: leading rows the sort leaves in place (0: every row is sorted; see :meth:`hold_boundary`).
+    """
 
     def __init__(self, state, cells: CellGrid, ctl_i: wp.array, min_fluid: int = 0, launcher=None) -> None:
         from .launch import Launcher
@@ -509,31 +518,50 @@ class CellSort:
         self.min_fluid = int(min_fluid)
         self.begin = wp.zeros(cells.nkeys, dtype=wp.int32, device=state.device)
         self.key_bits = max(1, int(cells.nkeys).bit_length())
+        self.held = 0
 
     def kernels(self) -> list:
         """Kernels this object launches (for wp.load_module before step 0)."""
         return [compute_keys, compute_begin] + [GATHER[f.dtype] for f in self.state.sorted_fields()]
 
+    def hold_boundary(self) -> int:
+        """Leave the boundary block in place from now on; returns its size (one host read of ``npb``).
+
+        Call right after a sort, and only when no boundary particle can move (every one is fixed): a fixed
+        particle's key never changes, and the radix sort is stable, so every later sort would put the block
+        ``[0, npb)`` back where it is, in the same order. Sorting only the rows after it gives the same order and the
+        same ``begin[]`` with fewer rows to key, sort and gather (SPHERIC Test 2: 39 % of the particles are walls).
+        The boundary keys' ``begin[0..nct]`` stay as this sort left them.
+        """
+        self.held = int(self.begin[self.cells.nct:self.cells.nct + 1].numpy()[0])
+        return self.held
+
+    def release(self) -> None:
+        """Sort every row again (undoes :meth:`hold_boundary`)."""
+        self.held = 0
+
     def sort(self, check_stop: bool = True) -> None:
-        """Re-sort every state array by cell and rebuild begin[] (np, npb on the device).
+        """Re-sort every state array (from row :attr:`held` on) by cell and rebuild begin[] (np, npb on the device).
 
         Args:
             check_stop: apply the MinFluidStop rule (only at step ends, never between Symplectic stages).
         """
         st = self.state
-        n = st.n
+        base = min(self.held, st.n)
+        m = st.n - base
         L = self.launcher
-        if n > 0:
-            L.launch(compute_keys, n, [self.cells.grid, st.pos, st.code, st.sortkey, st.sortval])
-            L.call(wp.utils.radix_sort_pairs, st.sortkey, st.sortval, n, end_bit=self.key_bits)
+        if m > 0:
+            L.launch(compute_keys, m, [self.cells.grid, st.pos, st.code, base, st.sortkey, st.sortval])
+            L.call(wp.utils.radix_sort_pairs, st.sortkey, st.sortval, m, end_bit=self.key_bits)
         # the sorted keys are used here for the last time: the gathers below reuse their bytes (solver.state)
-        L.launch(compute_begin, self.cells.nkeys, [st.sortkey, n, self.cells.nct, self.min_fluid, int(check_stop),
-                                                   self.begin, self.ctl_i])
-        if n > 0:
+        kfirst = self.cells.nct if base > 0 else 0
+        L.launch(compute_begin, self.cells.nkeys - kfirst, [st.sortkey, m, base, kfirst, self.cells.nct,
+                                                             self.min_fluid, int(check_stop), self.begin, self.ctl_i])
+        if m > 0:
             for f in st.sorted_fields():
                 arr = getattr(st, f.name)
                 tmp = st.scratch_view(f.dtype)
-                L.launch(GATHER[f.dtype], n, [arr, st.sortval, tmp])
-                L.call(wp.copy, arr, tmp, count=n)
+                L.launch(GATHER[f.dtype], m, [arr, st.sortval, tmp])
+                L.call(wp.copy, arr, tmp, dest_offset=base, count=m)
 
 # ruff: noqa: UP018, RUF046  (Warp kernels: typed literals declare dynamic loop variables)

@@ -326,6 +326,9 @@ class Simulation:
             if hasattr(z, "setup"):
                 z.setup(self)
         self.sort()
+        if not np.isin(ptype, (TYPE_MOVING, TYPE_FLOATING)).any():
+            # fixed walls keep their rows: later sorts order only what can move (same order, fewer rows)
+            self.neighbours.hold_boundary()
         self._part0_done = False
 
     # --- building blocks (launch only, no synchronisation) -----------------------------------------------------
@@ -352,7 +355,7 @@ class Simulation:
         if self.launcher.recording:
             self._sort_launches(step_end)
             return
-        key = (self.state.n, step_end)
+        key = (self.state.n, step_end, self.neighbours.held)
         if self._sort_record is None or self._sort_record.key != key:
             self._sort_record = _Record(key, self.launcher.record(lambda: self._sort_launches(step_end)))
         # a graph pays off only for the zones' re-sort after every step (else: the first sort, PARTs with exclusions)
@@ -425,9 +428,9 @@ class Simulation:
         """Launch one step: hooks, then the integrator's schedule, replayed from a record while n is unchanged."""
         for z in self._hooks_before:
             z.before_step(self, self.dt_array)
-        n = self.state.n
-        if self._recorded is None or self._recorded.key != n:
-            self._recorded = _Record(n, self.launcher.record(self.integrator.step))
+        key = (self.state.n, self.neighbours.held)
+        if self._recorded is None or self._recorded.key != key:
+            self._recorded = _Record(key, self.launcher.record(self.integrator.step))
         self._run_record(self._recorded)
         for z in self._hooks_after:
             z.after_step(self, self.dt_array)

@@ -250,3 +250,32 @@ def test_release_shift_parameter():
     for bad in ("-1", "deep", "nan"):
         with pytest.raises(ConfigError, match="InOutReleaseShift"):
             _release_shift(bad, "Case.xml")
+
+
+@pytest.mark.parametrize("mode", ["compat", "deliver"])
+def test_held_walls_sort_with_zones(device, mode):
+    """The sort that leaves the walls in place (CellSort.hold_boundary) with zones that add, release, convert and
+    delete particles every step and a snapshot that cuts the tail: the run is bit-identical to the one sorting every
+    row (order, ids, positions, velocities, densities, begin[])."""
+    u = 0.5
+    cfg, init, g = duct(dp=DP, length=0.2, u=u, params={"TimeMax": "1"})
+    text = (zone_text(g["xin"], g["z0"], g["z1"], 1, f'<velocity v="{u}"/>', refill=1, treat=2)
+            + zone_text(g["xout"], g["z0"], g["z1"], -1, f'<velocity v="{-u}"/>', treat=1, rhop=2))
+    runs = []
+    for release in (False, True):
+        zones = InOutZones(parse(text), mode=mode, config=cfg)
+        sim = Simulation(cfg, init, device, zones=[zones])
+        if release:
+            sim.neighbours.release()
+        runs.append((sim, zones))
+    (a, za), (b, zb) = runs
+    assert a.neighbours.held == cfg.particles.nfixed > 0 and b.neighbours.held == 0
+    for k in range(150):
+        a.step()
+        b.step()
+        if k == 99:
+            assert len(a.snapshot().excluded) == len(b.snapshot().excluded)
+    assert za.flows[0].totals[1] > 0 and a.state.n == b.state.n
+    for name in ("idp", "code", "pos", "velrho", "velrho_m1"):
+        np.testing.assert_array_equal(a.state.download(name), b.state.download(name), err_msg=name)
+    np.testing.assert_array_equal(a.neighbours.begin.numpy(), b.neighbours.begin.numpy())
