@@ -184,6 +184,27 @@ def bytes_per_particle(options: set[str] | frozenset[str]) -> int:
     return sum(f.nbytes for f in active_fields(options))
 
 
+_MAX_LENGTH = 2**31 - 1  # Warp array dimensions are signed 32-bit
+
+
+def _allocation(f: Field, capacity: int) -> tuple[object, int]:
+    """Element dtype and length of table row ``f`` for ``capacity`` particles.
+
+    The ``work`` block is raw bytes seen only through :data:`WORK_VIEWS`: it is allocated in 16-byte elements so that
+    its length stays below 2**31 up to ~950 M particles (in float32 elements it overflowed at ~600 M).
+    """
+    if f.name == "work":
+        return wp.vec4, -(-capacity * f.nbytes // 16)
+    return f.dtype, capacity
+
+
+def max_capacity(options: set[str] | frozenset[str]) -> int:
+    """Largest capacity whose every array and work view has fewer than 2**31 elements."""
+    per_particle = [_allocation(f, 1 << 20)[1] / (1 << 20) for f in active_fields(options)]
+    per_particle += [v.per_particle for v in WORK_VIEWS]
+    return int(_MAX_LENGTH // max(per_particle))
+
+
 def make_code(ptype: np.ndarray, block: np.ndarray | None = None, zone: np.ndarray | None = None) -> np.ndarray:
     """Build ``code`` values on the host from particle type (0..3), optional mk block index and inout zone (0 none)."""
     code = np.asarray(ptype, dtype=np.uint32) & TYPE_MASK
@@ -220,11 +241,13 @@ class ParticleState:
         self.capacity = int(max(capacity, 1))
         self.n = 0
         self.fields = active_fields(self.options)
+        limit = max_capacity(self.options)
+        if self.capacity > limit:
+            raise ValueError(f"{self.capacity:,} particles exceed the {limit:,} a Warp array can index "
+                             f"(lengths below 2**31 elements)")
         for f in self.fields:
-            length = self.capacity * (2 if f.name in ("sortkey", "sortval") else 1)
-            if f.name == "work":
-                length = self.capacity * f.nbytes // 4
-            setattr(self, f.name, wp.zeros(length, dtype=f.dtype, device=self.device))
+            dtype, length = _allocation(f, self.capacity)
+            setattr(self, f.name, wp.zeros(length, dtype=dtype, device=self.device))
         for v in WORK_VIEWS:
             setattr(self, v.name, self._work_view(v.offset, v.dtype, self.capacity * v.per_particle))
         self._views: dict[object, wp.array] = {}

@@ -18,6 +18,7 @@ from solver.state import (
     code_out,
     code_type,
     make_code,
+    max_capacity,
 )
 
 
@@ -46,9 +47,22 @@ def test_work_views_alias_the_block(device):
     assert st.sortkey.ptr == st.scratch_view(wp.vec3d).ptr == st.work.ptr + 8 * 8
     assert st.sortkey.shape[0] == 16 and st.scratch_view(wp.vec3d).ptr % 8 == 0
     st.upload("posl", np.ones((8, 4), np.float32))
-    assert np.all(st.work.numpy()[:32] == 1.0)
+    assert np.all(st.work.numpy().reshape(-1)[:32] == 1.0)
     with pytest.raises(ValueError):
         st.scratch_view(wp.types.vector(length=8, dtype=wp.float32))
+
+
+def test_largest_case_fits_warp_array_lengths():
+    """Warp arrays hold < 2**31 elements: the work block (36 bytes per particle) counted in float32 elements overflowed
+    at ~600 M particles (the largest SPHERIC Test 2 on an 80 GB card, 565 M, failed so); in 16-byte elements every
+    array and view stays below the limit up to ~950 M, beyond what 80 GB hold at 110 bytes per particle (~730 M)."""
+    for opts in ({"verlet"}, {"symplectic", "shifting", "sps"}):
+        cap = max_capacity(opts)
+        assert cap >= 900_000_000
+        st_work = next(f for f in active_fields(opts) if f.name == "work")
+        assert -(-cap * st_work.nbytes // 16) < 2**31 and 2 * cap < 2**31
+    with pytest.raises(ValueError, match="exceed"):
+        ParticleState(max_capacity({"verlet"}) + 1, {"verlet"}, "cpu")  # refused before anything is allocated
 
 
 def test_table_consistency():
