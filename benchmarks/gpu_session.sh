@@ -18,7 +18,7 @@
 #   sphericlate:DP:N      spheric:DP:N from the last PART of this machine's sphericrun chain at dp DP (-partbegin): the
 #                         step's pieces in a late, splashed state (the whole-run average is above the first steps')
 #   spheric_bg:DP         generate SPHERIC Test 2 at dp DP in the background (for a case whose gencase outlasts a call,
-#                         e.g. dp 0.0015: 230 M particles in 2 min; the largest that fits, dp ~0.0011: ~580 M, ~80 GB of host memory);
+#                         e.g. dp 0.0015: 230 M particles in 2 min; the largest that fits, dp 0.0011: 565 M, ~7 min, ~69 GB of host memory);
 #   spheric_wait:DP[:S]   then wait up to S s for it in a later call; spheric:DP:N uses it once it is there
 #   sass                  SASS (cuobjdump) of the newest force-pass module in Warp's kernel cache: run it right after
 #                         the spheric stage whose kernel it should show
