@@ -66,6 +66,7 @@ from .state import (
     TYPE_FLUID,
     TYPE_MOVING,
     ParticleState,
+    fit_problem,
     make_code,
     vec6,
 )
@@ -240,6 +241,11 @@ class Simulation:
             self.shift_boxes = (wp.array(lo, dtype=wp.vec3d, device=self.device),
                                 wp.array(hi, dtype=wp.vec3d, device=self.device))
         options = config.state_options() | ({"shifting"} if shifting.enabled else set())
+        device_info = wp.get_device(self.device)
+        problem = fit_problem(capacity, options, self.cells.nkeys,
+                              int(device_info.free_memory) if device_info.is_cuda else 0, str(device_info))
+        if problem:
+            raise SimulationError(problem)
         self.state = st = ParticleState(capacity, options, self.device)
         st.n = n
         velrho = np.concatenate([initial.vel.astype(np.float32), initial.rhop[:, None].astype(np.float32)], axis=1)

@@ -205,6 +205,26 @@ def max_capacity(options: set[str] | frozenset[str]) -> int:
     return int(_MAX_LENGTH // max(per_particle))
 
 
+def fit_problem(capacity: int, options: set[str] | frozenset[str], ncells_keys: int, free_bytes: int,
+                device_name: str) -> str | None:
+    """Why a run of ``capacity`` particles cannot be allocated on a device with ``free_bytes`` free, or None.
+
+    The need counted is what is surely allocated (the state table and the 4-byte cell begin array); the radix sort's
+    temporary storage comes on top (3-7 bytes per particle measured on an H100), so a run refused here could never
+    run, while one that passes may still find the memory short by a few per cent. ``free_bytes`` 0 means unknown.
+    """
+    limit = max_capacity(options)
+    if capacity > limit:
+        return (f"{capacity:,} particles exceed the {limit:,} a Warp array can index (lengths below 2**31 "
+                f"elements); use a coarser dp")
+    need = capacity * bytes_per_particle(options) + 4 * int(ncells_keys)
+    if free_bytes > 0 and need > free_bytes:
+        return (f"the case needs at least {need / 1e9:.2f} GB of device memory ({capacity:,} particles x "
+                f"{bytes_per_particle(options)} bytes + the cell array), {device_name} has {free_bytes / 1e9:.2f} GB "
+                f"free; use a coarser dp, a larger card or -cpu")
+    return None
+
+
 def make_code(ptype: np.ndarray, block: np.ndarray | None = None, zone: np.ndarray | None = None) -> np.ndarray:
     """Build ``code`` values on the host from particle type (0..3), optional mk block index and inout zone (0 none)."""
     code = np.asarray(ptype, dtype=np.uint32) & TYPE_MASK
@@ -241,10 +261,9 @@ class ParticleState:
         self.capacity = int(max(capacity, 1))
         self.n = 0
         self.fields = active_fields(self.options)
-        limit = max_capacity(self.options)
-        if self.capacity > limit:
-            raise ValueError(f"{self.capacity:,} particles exceed the {limit:,} a Warp array can index "
-                             f"(lengths below 2**31 elements)")
+        problem = fit_problem(self.capacity, self.options, 0, 0, str(self.device))  # free memory: Simulation checks
+        if problem:
+            raise ValueError(problem)
         for f in self.fields:
             dtype, length = _allocation(f, self.capacity)
             setattr(self, f.name, wp.zeros(length, dtype=dtype, device=self.device))

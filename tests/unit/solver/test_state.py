@@ -17,6 +17,7 @@ from solver.state import (
     bytes_per_particle,
     code_out,
     code_type,
+    fit_problem,
     make_code,
     max_capacity,
 )
@@ -63,6 +64,18 @@ def test_largest_case_fits_warp_array_lengths():
         assert -(-cap * st_work.nbytes // 16) < 2**31 and 2 * cap < 2**31
     with pytest.raises(ValueError, match="exceed"):
         ParticleState(max_capacity({"verlet"}) + 1, {"verlet"}, "cpu")  # refused before anything is allocated
+
+
+def test_fit_problem_refuses_only_what_cannot_fit():
+    """A run is refused before any allocation when the state table and the cell array alone exceed the free device
+    memory, or the capacity exceeds Warp's array lengths; the message says how much is needed and what to do."""
+    opts = {"verlet"}
+    n, keys = 565_048_146, 400_000_000  # the dp 0.0011 SPHERIC Test 2 that ran on an 80 GB H100 (63.9 GB peak)
+    assert fit_problem(n, opts, keys, 79_000_000_000, "cuda:0") is None
+    msg = fit_problem(n, opts, keys, 40_000_000_000, "cuda:0")
+    assert msg and "58.10 GB" in msg and "cuda:0 has 40.00 GB free" in msg and "coarser dp" in msg
+    assert fit_problem(n, opts, keys, 0, "cpu") is None  # free memory unknown: not checked
+    assert "exceed" in fit_problem(max_capacity(opts) + 1, opts, 0, 0, "cpu")
 
 
 def test_table_consistency():
