@@ -388,6 +388,12 @@ def _loop(req, cfg, sim, writer, runlog, progress, blocks, info, head, restart_s
     runlog(f"Force pass: {t.loop} loop, search cells of {'2h' if sim.cells.cell_div == 1 else 'h'}"
            f"{', culled' if t.cull else ''}; CUDA fast math {'on' if t.fast_math else 'off'}, launch bounds "
            + (f"(256, {sim.force_blocks})" if sim.force_blocks else "none") + " (WARPSPH_FORCE_TUNING, docs/SOLVER.md)")
+    c = sim.cells
+    runlog(f"Search cells: {' x '.join(str(v) for v in c.ncells)} = {c.nct:,} over "
+           f"{'the case particles' if t.grid == 'case' else 'the domain'} "
+           f"({', '.join(f'{a:g}' for a in c.cmin)}) - "
+           f"({', '.join(f'{a + n * s:g}' for a, n, s in zip(c.cmin, c.ncells, c.scell, strict=True))}) m, "
+           f"cell table {4 * c.nkeys / 2**20:.3g} MiB")
     if restart_state is not None:
         runlog(f"Restart from PART {req.partbegin[0]} of {req.partbegin[2]} (t={restart_state.time:.9g} s, "
                f"step {restart_state.step}, exact={'yes' if restart_state.exact else 'no'})")

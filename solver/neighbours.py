@@ -43,10 +43,12 @@ wp.set_module_options({"enable_backward": False})
 
 @wp.struct
 class Grid:
-    """Cell grid of the domain: origin, per-axis cell size and count, periodic flags (1 = wrapped)."""
+    """Cell grid: the real domain (``dmin``, ``dmax``: exclusion, periodic wrap), the cells' origin ``cmin`` and
+    per-axis cell size and count (the cells cover the case's particles, :class:`CellGrid`), periodic flags."""
 
     dmin: wp.vec3d
     dmax: wp.vec3d
+    cmin: wp.vec3d
     scelld: wp.vec3d
     scell: wp.vec3
     ncx: int
@@ -88,19 +90,32 @@ def in_any_box(x: wp.vec3d, lo: wp.array(dtype=wp.vec3d), hi: wp.array(dtype=wp.
 
 @wp.func
 def cell_of(grid: Grid, pos: wp.vec3d) -> wp.vec3i:
-    """Cell indices of a position, clamped to the grid (positions outside are excluded before they matter)."""
-    cx = int(wp.floor((pos[0] - grid.dmin[0]) / grid.scelld[0]))
-    cy = int(wp.floor((pos[1] - grid.dmin[1]) / grid.scelld[1]))
-    cz = int(wp.floor((pos[2] - grid.dmin[2]) / grid.scelld[2]))
+    """Cell indices of a position, clamped to the grid: a particle beyond the cells (inside the domain, outside the
+    case's extent) belongs to the edge cell, whose stencil still holds all its neighbours (:class:`CellGrid`)."""
+    cx = int(wp.floor((pos[0] - grid.cmin[0]) / grid.scelld[0]))
+    cy = int(wp.floor((pos[1] - grid.cmin[1]) / grid.scelld[1]))
+    cz = int(wp.floor((pos[2] - grid.cmin[2]) / grid.scelld[2]))
     return wp.vec3i(wp.clamp(cx, 0, grid.ncx - 1), wp.clamp(cy, 0, grid.ncy - 1), wp.clamp(cz, 0, grid.ncz - 1))
 
 
 @wp.func
 def cell_corner(grid: Grid, cell: wp.vec3i) -> wp.vec3d:
     """Lower corner of a cell [m], double."""
-    return wp.vec3d(grid.dmin[0] + wp.float64(cell[0]) * grid.scelld[0],
-                    grid.dmin[1] + wp.float64(cell[1]) * grid.scelld[1],
-                    grid.dmin[2] + wp.float64(cell[2]) * grid.scelld[2])
+    return wp.vec3d(grid.cmin[0] + wp.float64(cell[0]) * grid.scelld[0],
+                    grid.cmin[1] + wp.float64(cell[1]) * grid.scelld[1],
+                    grid.cmin[2] + wp.float64(cell[2]) * grid.scelld[2])
+
+
+@wp.func
+def cull_point(grid: Grid, pl: wp.vec3) -> wp.vec3:
+    """The point the culling measures from: a's cell-local position clamped into its cell.
+
+    Equal to ``pl`` for a particle inside its cell. One beyond the cells (clamped into an edge cell by
+    :func:`cell_of`) lies outside it; measured from the clamped point, the gap to any stencil slab never exceeds the
+    true distance to a particle in (or clamped into) that slab, so the culling stays conservative.
+    """
+    return wp.vec3(wp.clamp(pl[0], 0.0, grid.scell[0]), wp.clamp(pl[1], 0.0, grid.scell[1]),
+                   wp.clamp(pl[2], 0.0, grid.scell[2]))
 
 
 @wp.func
@@ -428,18 +443,31 @@ _register_gathers()
 class CellGrid:
     """Host-side grid description built once from the real domain (sph-core.md 8.1, 10).
 
+    The cells need not cover the whole domain: with ``extent`` (the case's particle limits) they cover only that box
+    on the non-periodic axes, on the domain's own cell lattice, so a case whose ``<simulationdomain>`` leaves empty
+    room (DualSPHysics's examples: ``posmax z="default+50%"``) does not pay 8 bytes of cell table per empty cell.
+    A particle that later moves beyond the cells, still inside the domain, is keyed to the edge cell it is nearest
+    (:func:`cell_of`): its ``posl`` is relative to that cell's corner and the edge cell's stencil holds every particle
+    within 2h of it, so the pairs are exactly those of the whole-domain grid (only their summation order changes);
+    many such particles only crowd the edge cells. While no particle is beyond the cells the sort order, and hence the
+    run, is bit for bit that of the whole-domain grid.
+
     Attributes:
         dmin, dmax: real domain limits (float64 (3,)); leaving it on a non-periodic axis excludes a particle.
+        cmin: origin of the cells (float64 (3,)): ``dmin`` plus a whole number of cells.
         ncells: (ncx, ncy, ncz); nct: their product.
         scell: per-axis cell size (>= 2h; = L/nc on periodic axes).
         grid: the :class:`Grid` struct for kernels.
     """
 
     def __init__(self, dmin: np.ndarray, dmax: np.ndarray, cell_size: float, dim: int,
-                 periodic: tuple[bool, bool, bool] = (False, False, False), cell_div: int = 1) -> None:
-        """Args: cell_size: smallest cell size, 2h / cell_div [m]; cell_div: 1 (CellMode full) or 2 (half)."""
+                 periodic: tuple[bool, bool, bool] = (False, False, False), cell_div: int = 1,
+                 extent: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Args: cell_size: smallest cell size, 2h / cell_div [m]; cell_div: 1 (CellMode full) or 2 (half);
+        extent: (lo, hi) box the cells must cover (non-periodic axes; None: the whole domain)."""
         self.dmin = np.asarray(dmin, dtype=np.float64).copy()
         self.dmax = np.asarray(dmax, dtype=np.float64).copy()
+        self.cmin = self.dmin.copy()
         self.dim = dim
         self.cell_div = int(cell_div)
         if self.cell_div not in (1, 2):
@@ -463,11 +491,17 @@ class CellGrid:
                 sc.append(size / n)
             else:
                 n = max(1, int(math.ceil(size / cell_size)))
+                if extent is not None:  # the cells of the domain's lattice that the extent touches
+                    first = min(max(int(math.floor((extent[0][ax] - self.dmin[ax]) / cell_size)), 0), n - 1)
+                    last = min(max(int(math.ceil((extent[1][ax] - self.dmin[ax]) / cell_size)), first + 1), n)
+                    self.cmin[ax] = self.dmin[ax] + first * cell_size
+                    n = last - first
                 nc.append(n)
                 sc.append(cell_size)
         if dim == 2:
             # y is constant in 2-D: one cell spanning a symmetric band around the particles
             self.dmin[1] = self.dmin[1] - 0.5 * sc[1]
+            self.cmin[1] = self.dmin[1]
         self.ncells = tuple(nc)
         self.nct = int(np.prod(nc))
         if 2 * self.nct + 3 >= 2**31:
@@ -477,6 +511,7 @@ class CellGrid:
         g = Grid()
         g.dmin = wp.vec3d(*self.dmin)
         g.dmax = wp.vec3d(*self.dmax)
+        g.cmin = wp.vec3d(*self.cmin)
         g.scelld = wp.vec3d(*self.scell)
         g.scell = wp.vec3(*self.scell.astype(np.float32))
         g.ncx, g.ncy, g.ncz = (int(v) for v in nc)

@@ -24,6 +24,7 @@ from .neighbours import (
     Grid,
     cell_corner,
     cell_of,
+    cull_point,
     cursor_frame,
     cursor_next,
     in_any_box,
@@ -67,6 +68,9 @@ class ForceTuning:
             256 threads fit on one SM (0: the compiler's choice; -1, the default: per variant, :func:`launch_blocks`).
         cull: skip the stencil cells (cell loop) or row ends (row loop) that the cell bounds put out of reach of the
             particle, before loading their begin[] entries (same neighbours; fewer candidates).
+        grid: ``"case"``: the search cells cover the case's particle limits (the domain's empty room, e.g. the
+            +50 % in z of DualSPHysics's examples, costs no cell table); ``"domain"``: the whole domain. The same
+            pairs either way (solver.neighbours.CellGrid).
         search_div: cells per 2h of the neighbour-search grid: 2 (cells of h), 1 (cells of 2h) or 0 (as CellMode).
             The neighbour set is the same; only the candidates visited change. CellMode keeps its own meaning
             (MovLimit = 0.9 Scell). A periodic axis too short for cells of h falls back to cells of 2h.
@@ -79,12 +83,15 @@ class ForceTuning:
     min_blocks: int = -1
     search_div: int = 2
     cull: bool = True
+    grid: str = "case"
 
     def __post_init__(self) -> None:
         if self.loop not in ("cells", "rows"):
             raise ValueError(f"force tuning loop {self.loop!r}: expected 'cells' or 'rows'")
         if self.search_div not in (0, 1, 2):
             raise ValueError(f"force tuning search_div {self.search_div}: expected 0, 1 or 2")
+        if self.grid not in ("case", "domain"):
+            raise ValueError(f"force tuning grid {self.grid!r}: expected 'case' or 'domain'")
 
     @classmethod
     def parse(cls, text: str, base: "ForceTuning | None" = None) -> "ForceTuning":
@@ -93,14 +100,15 @@ class ForceTuning:
         kw: dict[str, object] = dict(dataclasses.asdict(base)) if base is not None else {}
         for item in filter(None, (t.strip() for t in text.split(","))):
             key, _, val = item.partition("=")
-            if key == "loop":
+            if key in ("loop", "grid"):
                 kw[key] = val
             elif key in ("fast_math", "cull"):
                 kw[key] = val.lower() in ("1", "true", "yes", "on")
             elif key in ("min_blocks", "search_div"):
                 kw[key] = int(val)
             else:
-                raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div or cull")
+                raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div, cull "
+                                 "or grid")
         return cls(**kw)
 
 
@@ -286,6 +294,9 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         npb = ctl_i[CI_NPB]
         pa = posl[i]
         pl = wp.vec3(pa[0], pa[1], pa[2])
+        plc = pl  # where the culling measures from: pl, or its clamp into the cell for a particle beyond the cells
+        if wp.static(cull_i != 0):
+            plc = cull_point(grid, pl)
         va4 = velrho[i]
         va = wp.vec3(va4[0], va4[1], va4[2])
         rhoa = va4[3]
@@ -299,7 +310,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         if i < npb:
             # wall particle: continuity over fluid neighbours only, m_b = m_f (sph-core.md 3.1)
             for u in range(nunits):
-                su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2,
+                su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), plc, fp.ks2,
                                   wp.static(sdiv), wp.static(per))
                 pu = unit_frame(grid, su, pl)  # the pair offset to candidate b is pu - posl_b
                 cur = unit_cursor(su)
@@ -339,7 +350,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
             taua = tau[i]
         for u in range(nunits):
             # the unit's reach once for both key spaces, then its fluid and its boundary particles
-            win = stencil_window(grid, u, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2, wp.static(sdiv),
+            win = stencil_window(grid, u, wp.static(rows_i), wp.static(cull_i), plc, fp.ks2, wp.static(sdiv),
                                  wp.static(per))
             for side in range(2):
                 wall = side == 1

@@ -157,8 +157,11 @@ def initial_state(cfg: Any, case_info: CaseInfo, case_part: PartData, rst: Resta
     """Build the engine's :class:`~solver.run.InitialState` from Case.bi4 or from a restart PART."""
     from .run import InitialState
 
+    lo, hi = (np.asarray(v, np.float64) for v in (case_info.case_pos_min, case_info.case_pos_max))
+    bounds = (lo, hi) if np.all(hi >= lo) and np.any(hi > lo) else None  # the cells' extent, the same in a restart
     if rst is None:
-        return InitialState(idp=case_part.idp, pos=case_part.pos, vel=case_part.vel, rhop=case_part.rhop)
+        return InitialState(idp=case_part.idp, pos=case_part.pos, vel=case_part.vel, rhop=case_part.rhop,
+                            case_bounds=bounds)
     extra: dict[str, np.ndarray] = {}
     if rst.vel_pre is not None and rst.rhop_pre is not None:
         extra["velrho_m1"] = np.concatenate([rst.vel_pre, rst.rhop_pre[:, None]], axis=1).astype(np.float32)
@@ -168,7 +171,7 @@ def initial_state(cfg: Any, case_info: CaseInfo, case_part: PartData, rst: Resta
     if rst.code is not None:
         extra["code"] = rst.code
     return InitialState(idp=rst.idp, pos=rst.pos, vel=rst.vel, rhop=rst.rhop, time=rst.time, step=rst.step,
-                        symplectic_dtpre=float(rst.symplectic_dt_pre or 0.0), extra=extra)
+                        symplectic_dtpre=float(rst.symplectic_dt_pre or 0.0), extra=extra, case_bounds=bounds)
 
 
 def add_restart_data(part: PartData, snap: Any, cfg: Any) -> None:

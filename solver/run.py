@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import warp as wp
 
+from formats.arrays import column_bounds
 from formats.errors import CaseError, ConfigError, SimulationError
 
 from . import diagnostics
@@ -37,7 +38,7 @@ from .passes import (
     prepare_interaction,
     shifting_displacement,
 )
-from .periodic import resolve_domain
+from .periodic import BORDER_MAP, resolve_domain
 from .physics.ddt import DdtParams
 from .physics.eos import Tait
 from .physics.shifting import ShiftParams
@@ -85,6 +86,8 @@ class InitialState:
     Attributes:
         idp: (N,) uint32; pos: (N, 3) float64 [m]; vel: (N, 3) float32 [m/s]; rhop: (N,) float32 [kg/m^3].
         time: start time [s]; step: step count; symplectic_dtpre: dt of the first Symplectic step (0 = DtIni).
+        case_bounds: the case's particle limits (Case.bi4 ``CasePosMin/Max``; None: those of ``pos``), which the
+            cells cover: a restart must give those of the case, not of its PART, to keep the uninterrupted run's cells.
         extra: exact-restart arrays from :attr:`Snapshot.extra` (same row order as idp): ``velrho_m1`` (N, 4),
             ``tau`` (N, 6), ``verlet_count`` (1,).
     """
@@ -97,6 +100,7 @@ class InitialState:
     step: int = 0
     symplectic_dtpre: float = 0.0
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+    case_bounds: tuple[np.ndarray, np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         self.idp = np.ascontiguousarray(self.idp, dtype=np.uint32)
@@ -177,18 +181,25 @@ def particle_types(idp: np.ndarray, config: SolverConfig) -> np.ndarray:
     return t
 
 
-def _search_grid(dmin: np.ndarray, dmax: np.ndarray, config: SolverConfig, tuning: ForceTuning) -> CellGrid:
-    """The neighbour-search grid: cells of 2h / search_div (CellMode's divisor when 0); a periodic axis too short
-    for cells of h falls back to cells of 2h (the neighbour set is the same either way)."""
+def _search_grid(dmin: np.ndarray, dmax: np.ndarray, config: SolverConfig, tuning: ForceTuning,
+                 initial: InitialState) -> CellGrid:
+    """The neighbour-search grid: cells of 2h / search_div (CellMode's divisor when 0) over the case's particle
+    limits plus the default domain border (``tuning.grid`` "case"; "domain": the whole domain); a periodic axis too
+    short for cells of h falls back to cells of 2h (the neighbour set is the same either way)."""
     div = tuning.search_div or config.cell_div
     size = 2.0 * config.constants.h / div
+    extent = None
+    if tuning.grid == "case":
+        lo, hi = initial.case_bounds if initial.case_bounds is not None else column_bounds(initial.pos)
+        border = BORDER_MAP * config.constants.h
+        extent = (np.asarray(lo, np.float64) - border, np.asarray(hi, np.float64) + border)
     try:
-        return CellGrid(dmin, dmax, size, config.constants.dim, config.periodic.axes, div)
+        return CellGrid(dmin, dmax, size, config.constants.dim, config.periodic.axes, div, extent)
     except ConfigError:
         if div == 1:
             raise
         log.info("periodic axis too short for search cells of h; using cells of 2h")
-        return CellGrid(dmin, dmax, 2.0 * config.constants.h, config.constants.dim, config.periodic.axes, 1)
+        return CellGrid(dmin, dmax, 2.0 * config.constants.h, config.constants.dim, config.periodic.axes, 1, extent)
 
 
 class Simulation:
@@ -229,7 +240,7 @@ class Simulation:
         capacity = n + sum(int(getattr(z, "extra_capacity", 0)) for z in self.zones)
 
         dmin, dmax = resolve_domain(config, initial.pos)
-        self.cells = _search_grid(dmin, dmax, config, self.tuning)
+        self.cells = _search_grid(dmin, dmax, config, self.tuning, initial)
         shifting, shift_coef, shift_tfs = config.shifting_option, config.shift_coef, config.shift_tfs
         #: boxes that confine the shifting of a run without its own (the zones' release regions), or None
         self.shift_boxes = None
