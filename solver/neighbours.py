@@ -263,7 +263,8 @@ def stencil_window(grid: Grid, u: int, rows: int, cull: int, pl: wp.vec3, ks2: f
 
     ``rows`` 0: stencil cell u < nstencil; ``rows`` 1: segment u < nrows * nseg of the row-by-row iteration.
     ``cull`` 1 puts out of reach what cannot hold a neighbour within sqrt(ks2): cells, and the ends of rows, farther
-    than the reach from the cell bounds, before any begin[] load (:func:`row_window`). ``rows``, ``cull``, ``sdiv``
+    than the reach from the cell bounds, before any begin[] load (:func:`row_window`), measured from
+    :func:`cull_point` (clamped here, per unit, so that the pass keeps no extra live registers). ``rows``, ``cull``, ``sdiv``
     (= ``grid.sdiv``) and ``per`` (:func:`periodic_mask`) are compile-time constants of the pass (``wp.static``).
     """
     if rows != 0:
@@ -275,13 +276,14 @@ def stencil_window(grid: Grid, u: int, rows: int, cull: int, pl: wp.vec3, ks2: f
         oyz = row_offset(grid, r, sdiv)
         window = wp.vec2i(-sdiv, sdiv)
         if cull != 0:
-            window = row_window(grid, pl, ks2, oyz[0], oyz[1])
+            window = row_window(grid, cull_point(grid, pl), ks2, oyz[0], oyz[1])
         return UnitWindow(oyz[0], oyz[1], window[0], window[1], seg)
     o = stencil_offset(grid, u, sdiv)
     culled = int(0)
     if cull != 0:
-        d = wp.vec3(_slab_gap(pl[0], o[0], grid.scell[0]), _slab_gap(pl[1], o[1], grid.scell[1]),
-                    _slab_gap(pl[2], o[2], grid.scell[2]))
+        pc = cull_point(grid, pl)
+        d = wp.vec3(_slab_gap(pc[0], o[0], grid.scell[0]), _slab_gap(pc[1], o[1], grid.scell[1]),
+                    _slab_gap(pc[2], o[2], grid.scell[2]))
         if wp.dot(d, d) > ks2 * 1.0002:
             culled = 1
     return UnitWindow(o[0], o[1], o[2], culled, 0)

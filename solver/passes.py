@@ -24,7 +24,6 @@ from .neighbours import (
     Grid,
     cell_corner,
     cell_of,
-    cull_point,
     cursor_frame,
     cursor_next,
     in_any_box,
@@ -294,9 +293,6 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         npb = ctl_i[CI_NPB]
         pa = posl[i]
         pl = wp.vec3(pa[0], pa[1], pa[2])
-        plc = pl  # where the culling measures from: pl, or its clamp into the cell for a particle beyond the cells
-        if wp.static(cull_i != 0):
-            plc = cull_point(grid, pl)
         va4 = velrho[i]
         va = wp.vec3(va4[0], va4[1], va4[2])
         rhoa = va4[3]
@@ -310,7 +306,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         if i < npb:
             # wall particle: continuity over fluid neighbours only, m_b = m_f (sph-core.md 3.1)
             for u in range(nunits):
-                su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), plc, fp.ks2,
+                su = stencil_unit(grid, begin, cell, u, grid.nct, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2,
                                   wp.static(sdiv), wp.static(per))
                 pu = unit_frame(grid, su, pl)  # the pair offset to candidate b is pu - posl_b
                 cur = unit_cursor(su)
@@ -350,7 +346,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
             taua = tau[i]
         for u in range(nunits):
             # the unit's reach once for both key spaces, then its fluid and its boundary particles
-            win = stencil_window(grid, u, wp.static(rows_i), wp.static(cull_i), plc, fp.ks2, wp.static(sdiv),
+            win = stencil_window(grid, u, wp.static(rows_i), wp.static(cull_i), pl, fp.ks2, wp.static(sdiv),
                                  wp.static(per))
             for side in range(2):
                 wall = side == 1
