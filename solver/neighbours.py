@@ -264,8 +264,9 @@ def stencil_window(grid: Grid, u: int, rows: int, cull: int, pl: wp.vec3, ks2: f
     ``rows`` 0: stencil cell u < nstencil; ``rows`` 1: segment u < nrows * nseg of the row-by-row iteration.
     ``cull`` 1 puts out of reach what cannot hold a neighbour within sqrt(ks2): cells, and the ends of rows, farther
     than the reach from the cell bounds, before any begin[] load (:func:`row_window`), measured from
-    :func:`cull_point` (clamped here, per unit, so that the pass keeps no extra live registers). ``rows``, ``cull``, ``sdiv``
-    (= ``grid.sdiv``) and ``per`` (:func:`periodic_mask`) are compile-time constants of the pass (``wp.static``).
+    :func:`cull_point` (clamped here, per unit, so that the pass keeps no extra live registers). ``rows``, ``cull``,
+    ``sdiv`` (= ``grid.sdiv``) and ``per`` (:func:`periodic_mask`) are compile-time constants of the pass
+    (``wp.static``).
     """
     if rows != 0:
         r = u

@@ -19,18 +19,19 @@ from .config import SolverConfig
 BORDER_MAP = 0.05  # times h
 
 
+def default_limits(config: SolverConfig, pmin: np.ndarray, pmax: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The default domain around particle limits: 0.05 h beyond them (dp/2 on periodic axes), float64 (3,)."""
+    c = config.constants
+    border = np.where(config.periodic.axes, 0.5 * c.dp, BORDER_MAP * c.h)
+    return np.asarray(pmin, np.float64) - border, np.asarray(pmax, np.float64) + border
+
+
 def resolve_domain(config: SolverConfig, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return (dmin, dmax) float64 (3,) of the real domain for particle positions ``pos`` (N, 3)."""
     c = config.constants
-    pos = np.asarray(pos, dtype=np.float64)
-    pmin, pmax = column_bounds(pos)
+    pmin, pmax = column_bounds(np.asarray(pos, dtype=np.float64))
     per = config.periodic.axes
-    dmin = np.empty(3)
-    dmax = np.empty(3)
-    for ax in range(3):
-        border = 0.5 * c.dp if per[ax] else BORDER_MAP * c.h
-        dmin[ax] = pmin[ax] - border
-        dmax[ax] = pmax[ax] + border
+    dmin, dmax = default_limits(config, pmin, pmax)
     for ax in range(3):
         if per[ax] or (c.dim == 2 and ax == 1):
             continue

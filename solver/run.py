@@ -38,7 +38,7 @@ from .passes import (
     prepare_interaction,
     shifting_displacement,
 )
-from .periodic import BORDER_MAP, resolve_domain
+from .periodic import default_limits, resolve_domain
 from .physics.ddt import DdtParams
 from .physics.eos import Tait
 from .physics.shifting import ShiftParams
@@ -190,9 +190,8 @@ def _search_grid(dmin: np.ndarray, dmax: np.ndarray, config: SolverConfig, tunin
     size = 2.0 * config.constants.h / div
     extent = None
     if tuning.grid == "case":
-        lo, hi = initial.case_bounds if initial.case_bounds is not None else column_bounds(initial.pos)
-        border = BORDER_MAP * config.constants.h
-        extent = (np.asarray(lo, np.float64) - border, np.asarray(hi, np.float64) + border)
+        bounds = initial.case_bounds if initial.case_bounds is not None else column_bounds(initial.pos)
+        extent = default_limits(config, *bounds)
     try:
         return CellGrid(dmin, dmax, size, config.constants.dim, config.periodic.axes, div, extent)
     except ConfigError:

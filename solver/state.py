@@ -187,20 +187,23 @@ def bytes_per_particle(options: set[str] | frozenset[str]) -> int:
 _MAX_LENGTH = 2**31 - 1  # Warp array dimensions are signed 32-bit
 
 
+_WORK_ELEMENT = 16  # bytes: the work block is raw bytes seen only through WORK_VIEWS, allocated as vec4
+
+
 def _allocation(f: Field, capacity: int) -> tuple[object, int]:
     """Element dtype and length of table row ``f`` for ``capacity`` particles.
 
-    The ``work`` block is raw bytes seen only through :data:`WORK_VIEWS`: it is allocated in 16-byte elements so that
-    its length stays below 2**31 up to ~950 M particles (in float32 elements it overflowed at ~600 M).
+    The ``work`` block is allocated in 16-byte elements so that its length stays below 2**31 up to ~950 M particles
+    (in float32 elements it overflowed at ~600 M).
     """
     if f.name == "work":
-        return wp.vec4, -(-capacity * f.nbytes // 16)
+        return wp.vec4, -(-capacity * f.nbytes // _WORK_ELEMENT)
     return f.dtype, capacity
 
 
 def max_capacity(options: set[str] | frozenset[str]) -> int:
     """Largest capacity whose every array and work view has fewer than 2**31 elements."""
-    per_particle = [_allocation(f, 1 << 20)[1] / (1 << 20) for f in active_fields(options)]
+    per_particle = [f.nbytes / _WORK_ELEMENT if f.name == "work" else 1 for f in active_fields(options)]
     per_particle += [v.per_particle for v in WORK_VIEWS]
     return int(_MAX_LENGTH // max(per_particle))
 
@@ -210,8 +213,9 @@ def fit_problem(capacity: int, options: set[str] | frozenset[str], ncells_keys: 
     """Why a run of ``capacity`` particles cannot be allocated on a device with ``free_bytes`` free, or None.
 
     The need counted is what is surely allocated (the state table and the 4-byte cell begin array); the radix sort's
-    temporary storage comes on top (3-7 bytes per particle measured on an H100), so a run refused here could never
-    run, while one that passes may still find the memory short by a few per cent. ``free_bytes`` 0 means unknown.
+    temporary storage and Warp's own buffers come on top (under 1 byte per particle on an H100, docs/PERFORMANCE.md),
+    so a run refused here could never run, while one that passes may still find the memory short.
+    ``free_bytes`` 0 means unknown.
     """
     limit = max_capacity(options)
     if capacity > limit:
