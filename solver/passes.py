@@ -217,7 +217,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
 
     @wp.func
     def fluid_pair(j: int, dx: wp.vec3, r2: float, pb: wp.vec4, va: wp.vec3, rhoa: float, pressa: float, wall: bool,
-                   massb: float, viscof: float, mpa: float, vscale: float, taua: vec6, velrho: wp.array(dtype=wp.vec4),
+                   massb: float, viscof: float, orhoa: float, vscale: float, taua: vec6, velrho: wp.array(dtype=wp.vec4),
                    tau: wp.array(dtype=vec6), fp: ForceParams, kp: SmoothParams, vp: ViscoParams, dp: DdtParams,
                    ace: wp.vec3, arho: float, vdt: float, ddt_sum: float, ddt_cancel: int, gradc: wp.vec3,
                    divr: float, sh_cancel: int, g6: vec6):
@@ -236,20 +236,22 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         orhob = 1.0 / rhob
         ore2 = 1.0 / (r2 + fp.eta2)
         volb = massb * orhob
+        vfac = volb * fac  # V_b F, shared by the continuity, pressure and DDT terms
         dot = wp.dot(dvel, dx)
-        # continuity, rho_a V_b form (sph-core.md 3.1): m_b (v_ab . F r_ab) rho_a / rho_b
-        arho += volb * (dot * fac) * rhoa
+        # continuity, rho_a V_b form (sph-core.md 3.1): m_b (v_ab . F r_ab) rho_a / rho_b, the factor rho_a applied
+        # once after the loop
+        arho += vfac * dot
         vdt = wp.max(vdt, dot * ore2)
         # pressure term (+ tensile correction with the cubic kernel) and, with artificial viscosity, the viscous
-        # term: both along r_ab, so one coefficient and one vector product; m_b (p_a + p_b) / (rho_a rho_b) with
-        # m_b / rho_a taken out of the loop
-        pm = (pressa + pressb) * (mpa * orhob)
+        # term: both along r_ab, so one coefficient and one vector product; m_b (p_a + p_b) / (rho_a rho_b) F is
+        # (p_a + p_b) V_b F / rho_a, with 1/rho_a taken out of the loop
+        pf = (pressa + pressb) * (vfac * orhoa)
         if wp.static(tensile):
-            pm = pm + massb * wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
+            pf = pf + (massb * fac) * wp.static(tensile_fn)(r, pressa, rhoa, pressb, rhob, kp)
         cvisc = float(0.0)
         if wp.static(visc_dx):
             cvisc = wp.static(visc_dx_fn)(ore2, dot, rhoa, rhob, vscale)
-        ace = ace + ((cvisc - pm) * fac) * dx
+        ace = ace + (cvisc * fac - pf) * dx
         if wp.static(not visc_dx):
             ace = ace + wp.static(visc_fn)(dx, r2, ore2, dot, dvel, fac, rhoa, rhob, massb, viscof, vp)
         if wp.static(sps):
@@ -263,9 +265,9 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 if wp.static(ddt_wall_cancel):
                     ddt_cancel = 1
                 if wp.static(ddt_wall_include):
-                    ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, fac, rhoa, rhob, volb, dp)
+                    ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, vfac, rhoa, rhob, dp)
             else:
-                ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, fac, rhoa, rhob, volb, dp)
+                ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, vfac, rhoa, rhob, dp)
         if wp.static(sh_on):
             if wall:
                 if wp.static(sh_wall_cancel):
@@ -322,10 +324,10 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                         vb4 = load_vec4(velrho, j)
                         dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
                         dot = wp.dot(dvel, dx)
-                        arho += fp.massf * dot * fac * (rhoa / vb4[3])
+                        arho += dot * fac / vb4[3]  # m_f rho_a applied once after the loop
                         vdt = wp.max(vdt, dot / (r2 + fp.eta2))
                     cur = cursor_next(cur)
-            acerho[i] = wp.vec4(0.0, 0.0, 0.0, arho)
+            acerho[i] = wp.vec4(0.0, 0.0, 0.0, arho * (fp.massf * rhoa))
             viscdt[i] = vdt
             if wp.static(sps):
                 tau_new[i] = vec6()
@@ -357,7 +359,6 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                     space = 0
                     massb = fp.massb
                     viscof = vp.visco_bound
-                mpa = massb * orhoa
                 vscale = float(0.0)
                 if wp.static(visc_dx):
                     vscale = wp.static(visc_scale_fn)(massb, viscof, vp)
@@ -375,11 +376,12 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                         if not in_support(r2, fp.ks2, wp.static(zero_i)):
                             continue
                         ace, arho, vdt, ddt_sum, ddt_cancel, gradc, divr, sh_cancel, g6 = fluid_pair(
-                            j, dx, r2, pb, va, rhoa, pressa, wall, massb, viscof, mpa, vscale, taua, velrho, tau, fp,
+                            j, dx, r2, pb, va, rhoa, pressa, wall, massb, viscof, orhoa, vscale, taua, velrho, tau, fp,
                             kp, vp, dp, ace, arho, vdt, ddt_sum, ddt_cancel, gradc, divr, sh_cancel, g6)
                     cur = cursor_next(cur)
         if wp.static(two_d):
             ace = wp.vec3(ace[0], 0.0, ace[2])
+        arho = arho * rhoa
         if wp.static(ddt_on):
             if ddt_cancel == 0:
                 arho += dp.coef * ddt_sum

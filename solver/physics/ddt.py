@@ -2,9 +2,9 @@
 
 Static members used by the force pass:
 
-* ``pair(dz, r2, ore2, fac, rhoa, rhob, volb, p) -> float``: the summand of D_a for a fluid neighbour (before the factor
-  delta*2h*c0, applied once after the loop by ``scale``); ``dz = z_a - z_b``, ``ore2 = 1/(r^2 + eta2)`` (shared
-  with the other pair terms).
+* ``pair(dz, r2, ore2, vfac, rhoa, rhob, p) -> float``: the summand of D_a for a fluid neighbour (before the factor
+  delta*2h*c0, applied once after the loop by ``scale``); ``dz = z_a - z_b``, ``ore2 = 1/(r^2 + eta2)`` and
+  ``vfac = V_b F`` (both shared with the other pair terms).
 * ``wall_rule(wall_kind)``: "cancel" (a wall neighbour drops the whole D_a of the particle), "skip" (no term) or
   "include", from the 5.4 table (DBC: DDT 1 and 2 cancel, DDT 3 skips).
 """
@@ -25,18 +25,16 @@ class DdtParams:
 
 
 @wp.func
-def molteni_pair(dz: float, r2: float, ore2: float, fac: float, rhoa: float, rhob: float, volb: float,
-                 p: DdtParams) -> float:
+def molteni_pair(dz: float, r2: float, ore2: float, vfac: float, rhoa: float, rhob: float, p: DdtParams) -> float:
     """(rho_a - rho_b) V_b F r^2/(r^2 + eta2) (Molteni & Colagrossi 2009)."""
-    return (rhoa - rhob) * volb * fac * r2 * ore2
+    return (rhoa - rhob) * vfac * (r2 * ore2)
 
 
 @wp.func
-def fourtakas_pair(dz: float, r2: float, ore2: float, fac: float, rhoa: float, rhob: float, volb: float,
-                   p: DdtParams) -> float:
+def fourtakas_pair(dz: float, r2: float, ore2: float, vfac: float, rhoa: float, rhob: float, p: DdtParams) -> float:
     """-[(rho_b - rho_a) - rhoH_ab] V_b F r^2/(r^2+eta2), rhoH = rho0((1 + DDTgz dz)^(1/gamma) - 1)."""
     rhoh = p.rho0 * (wp.pow(1.0 + p.ddtgz * dz, p.ogamma) - 1.0)
-    return -((rhob - rhoa) - rhoh) * volb * fac * r2 * ore2
+    return -((rhob - rhoa) - rhoh) * vfac * (r2 * ore2)
 
 
 def _fill(p: DdtParams, delta: float, h: float, cs0: float, rho0: float, gz: float, b: float, gamma: float) -> None:
