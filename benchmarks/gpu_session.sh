@@ -17,6 +17,8 @@
 #                         sphericrun:0.006:1.5:0.25, then sphericrun:0.006:2.9:0.25, ... (Run.out of every piece in $RES)
 #   sphericlate:DP:N      spheric:DP:N from the last PART of this machine's sphericrun chain at dp DP (-partbegin): the
 #                         step's pieces in a late, splashed state (the whole-run average is above the first steps')
+#   sphericmem:DP         the peak GPU memory of SPHERIC Test 2 at dp DP after 3 warm-up steps, nothing timed (no PART
+#                         copies: for the largest case, whose timed stage is a call of its own)
 #   spheric_bg:DP         generate SPHERIC Test 2 at dp DP in the background (for a case whose gencase outlasts a call,
 #                         e.g. dp 0.0015: 230 M particles in 2 min; the largest that fits, dp 0.0011: 565 M, ~7 min, ~69 GB of host memory);
 #   spheric_wait:DP[:S]   then wait up to S s for it in a later call; spheric:DP:N uses it once it is there
@@ -109,6 +111,18 @@ print("  pieces " + ", ".join(f"{k}={v:.3f}" for k, v in r.get("pieces_ms", {}).
       + f"; one PART's host copy {r.get('output_ms_per_part', float('nan')):.1f} ms")
 if r.get("sort_ops_ms"):
     print(f"  sort ops (rows held {r.get('sort_rows_held', 0)}) " + ", ".join(f"{k}={v:.3f}" for k, v in r["sort_ops_ms"].items()))
+PY
+      ;;
+    sphericmem:*)
+      IFS=: read -r _ dp <<< "$stage"
+      work=/tmp/sph_$dp
+      spheric_case "$dp" "$work" || continue
+      timeout ${SPHERIC_TIMEOUT:-400} python3 benchmarks/spheric_test2.py --dp "$dp" --warmup 3 --memory-only \
+        --case "$work/out/SphericTest2" --json "$RES/$tag.json" > "$RES/log_$tag.txt" 2>&1
+      python3 - "$RES/$tag.json" <<'PY' || tail -4 "$RES/log_$tag.txt"
+import json, sys
+r = json.load(open(sys.argv[1]))
+print(f"  n={r['particles']} peak={r['peak_gpu_mem_bytes']} B/p={r['bytes_per_particle'] and round(r['bytes_per_particle'], 2)}")
 PY
       ;;
     sphericlate:*)

@@ -118,12 +118,15 @@ def _time_sort_ops(sim, device: str, reps: int) -> dict[str, float]:
 
 
 def measure(case: Path, device: str, steps: int | None, warmup: int, overrides: dict[str, str] | None = None,
-            tuning=None, reps: int = 20, partbegin: tuple[int, Path] | None = None, sort_reps: int = 50) -> dict:
+            tuning=None, reps: int = 20, partbegin: tuple[int, Path] | None = None, sort_reps: int = 50,
+            memory_only: bool = False) -> dict:
     """Run the case and time it; ``steps`` None runs the whole TimeMax; ``overrides`` are solver options
     (e.g. ``{"CellMode": "half"}``) as the command line would give them; ``tuning`` a ForceTuning; ``partbegin``
     (N, data folder) starts from that run's Part_N instead of the case (``-partbegin``): the pieces of a late,
     splashed state rather than the still column of the first steps; ``sort_reps`` repetitions of each prefix of the
-    cell sort's operations (0: not timed)."""
+    cell sort's operations (0: not timed). ``memory_only``: stop after the warm-up steps and report the memory: the
+    pool's high-water mark is reached there (every timed run so far had the same peak before and after its timed
+    window), and a very large case is spared the timed run's PART host copies (~51 s each at 565 M particles)."""
     import numpy as np
     import warp as wp
 
@@ -144,6 +147,14 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, overrides: 
         sim.step()
     wp.synchronize_device(device)
     mem0 = wp.get_mempool_used_mem_high(device) if device.startswith("cuda") else 0
+    if memory_only:
+        return {
+            "device": str(wp.get_device(device).name) if device.startswith("cuda") else "cpu",
+            "memory_only": True, "particles": n, "fluid": int(info.case_nfluid), "bound": int(info.nbound),
+            "warmup_steps": int(sim.snapshot().step) - (rst.step if rst else 0),
+            "peak_gpu_mem_bytes": mem0 if device.startswith("cuda") else None,
+            "bytes_per_particle": (mem0 / n) if mem0 else None, "tuning": str(getattr(sim, "tuning", "")),
+        }
     snap0 = sim.snapshot()
     t0_sim, step0 = float(snap0.time), int(snap0.step)
     t_start = rst.time if rst else 0.0
@@ -221,6 +232,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="repetitions of each prefix of the cell sort's operations, timed op by op (0: none)")
     ap.add_argument("--partbegin", nargs=2, metavar=("N", "DIR"), default=None,
                     help="start from Part_N in DIR (a run of this case) instead of the case's initial state")
+    ap.add_argument("--memory-only", action="store_true",
+                    help="only the warm-up steps, then the peak GPU memory (no timed run, no PART copies)")
     a = ap.parse_args(argv)
     if a.generate_only:
         if not a.workdir:
@@ -238,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
         case = Path(a.case) if a.case else generate(a.dp, work, _find_template(a.template))
         res = measure(case, a.device, None if a.full else a.steps, a.warmup, overrides=overrides, tuning=tuning,
                       reps=a.reps, partbegin=(int(a.partbegin[0]), Path(a.partbegin[1])) if a.partbegin else None,
-                      sort_reps=a.sort_reps)
+                      sort_reps=a.sort_reps, memory_only=a.memory_only)
     res["dp"] = a.dp
     res["tune"] = a.tune
     pub = PUBLISHED.get(a.dp)
