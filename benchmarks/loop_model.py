@@ -41,10 +41,18 @@ def _gap(p: np.ndarray, o: int, size: float) -> np.ndarray:
     return np.maximum(0.0, np.maximum(o * size - p, p - (o + 1) * size))
 
 
-def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid") -> dict:
+def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid", slab: bool = False) -> dict:
     """Replay the loop for ``nwarps`` random warps of the PART's fluid (``kind`` "fluid": fluid and boundary
     neighbours) or boundary particles ("bound": fluid neighbours only); totals per warp, and ``warps_total``, the
-    launch's warps of that kind."""
+    launch's warps of that kind.
+
+    Besides the solver's loop (``runs``, ``iterations``) it counts the pair-term runs of loops that would first mark
+    each lane's hits and then run the terms over the marks: per cell (``runs_cellmask``: the warp's busiest lane per
+    cell), per row of one key space (``runs_rowmask``), per stencil row of both key spaces (``runs_unitmask``) and
+    over the whole stencil (``runs_whole``: a per-lane list of every neighbour). ``slab``: the particles of each cell
+    in x order and each lane's cells trimmed to the candidates whose x lies within the row's reach (the loop it
+    would take if the sort ordered each cell by x; the pairs found are the same).
+    """
     from formats import partdata
 
     info, part = partdata.read_part(part_file)
@@ -55,26 +63,32 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid") -> dict:
     fluid = part.idp >= info.case_nfixed + info.case_nmoving + info.case_nfloat
     org = np.asarray(info.map_pos_min, np.float64)
     cell = np.floor((pos - org) / h).astype(np.int64)
-    loc = pos - org - cell * h
     dims = cell.max(0) + 1
     nct = int(np.prod(dims))
     key = cell[:, 0] + dims[0] * (cell[:, 1] + dims[1] * cell[:, 2]) + np.where(fluid, nct, 0)
     if np.any(np.diff(key) < 0):
         raise SystemExit(f"{part_file}: particles not in cell order (not a PART written by this solver)")
+    if slab:  # each cell's particles in x order (a stable re-sort: the cells keep their rows)
+        order = np.lexsort((pos[:, 0], key))
+        pos, fluid, cell, key = pos[order], fluid[order], cell[order], key[order]
+    loc = pos - org - cell * h
     begin = np.searchsorted(key, np.arange(2 * nct + 1))
     first_fluid = int(np.argmax(fluid))
     mine = np.arange(first_fluid, len(pos)) if kind == "fluid" else np.arange(first_fluid)
     warps = np.unique(mine // 32)
     warps_total = len(warps)
     warps = np.random.default_rng(seed).choice(warps, size=min(nwarps, len(warps)), replace=False)
-    tot = {"neighbours": 0, "runs": 0, "iterations": 0}
+    names = ("neighbours", "runs", "iterations", "runs_cellmask", "runs_rowmask", "runs_unitmask", "runs_whole")
+    tot = dict.fromkeys(names, 0)
     for w in warps:
         lanes = np.arange(w * 32, min(w * 32 + 32, len(pos)))
         lanes = lanes[fluid[lanes] == (kind == "fluid")]
         pl, ca = loc[lanes], cell[lanes]
-        for space in ((nct, 0) if kind == "fluid" else (nct,)):  # each unit's fluid, then its boundary particles
-            for dz in range(-2, 3):
-                for dy in range(-2, 3):
+        whole = np.zeros(len(lanes), np.int64)
+        for dz in range(-2, 3):
+            for dy in range(-2, 3):
+                unit = np.zeros(len(lanes), np.int64)
+                for space in ((nct, 0) if kind == "fluid" else (nct,)):  # each unit's fluid, then its boundary
                     g2 = _gap(pl[:, 1], dy, h) ** 2 + _gap(pl[:, 2], dz, h) ** 2
                     rx = np.sqrt(np.maximum(ks2 - g2, 0.0))
                     x0 = np.maximum(np.floor((pl[:, 0] - rx) / h).astype(np.int64), -2) + ca[:, 0]
@@ -95,6 +109,14 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid") -> dict:
                     end = np.where(ok, begin[np.minimum(row + x1 + 1, 2 * nct)], 0)
                     # cell steps the while loop takes: up to the last cell that starts before the unit's end
                     steps = np.where(valid & (b0 < end[:, None]), 1, 0)
+                    if slab and n.max() > 0:  # trim each cell to the candidates with |x_b - x_a| <= rx
+                        k = np.arange(int(n.max()))
+                        inside = k[None, None, :] < n[:, :, None]
+                        xb = pos[np.where(inside, b0[:, :, None] + k, 0), 0]
+                        xa = pos[lanes, 0][:, None, None]
+                        lo = (inside & (xb < xa - rx[:, None, None])).sum(2)
+                        hi = (inside & (xb <= xa + rx[:, None, None])).sum(2)
+                        b0, n = b0 + lo, np.maximum(hi - lo, 0)
                     kmax = int(n.max())
                     if kmax == 0:
                         continue
@@ -102,9 +124,16 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid") -> dict:
                     inside = np.arange(kmax)[None, None, :] < n[:, :, None]
                     d = pos[np.where(inside, idx, 0)] - pos[lanes][:, None, None, :]
                     hit = inside & (np.einsum("lckx,lckx->lck", d, d) <= (2.0 * h) ** 2)
+                    per_cell = hit.sum(2)  # lane x cell step
                     tot["neighbours"] += int(hit.sum())
                     tot["runs"] += int(hit.any(0).sum())
                     tot["iterations"] += int(n.max(0).sum() + steps.max(0).sum())
+                    tot["runs_cellmask"] += int(per_cell.max(0).sum())
+                    tot["runs_rowmask"] += int(per_cell.sum(1).max())
+                    unit += per_cell.sum(1)
+                tot["runs_unitmask"] += int(unit.max(initial=0))
+                whole += unit
+        tot["runs_whole"] += int(whole.max(initial=0))
     k = max(len(warps), 1)
     res = {name: v / k for name, v in tot.items()}
     res["simt_efficiency"] = tot["neighbours"] / max(32 * tot["runs"], 1)
@@ -122,15 +151,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("parts", nargs="+", type=Path, help="Part_XXXX.bi4 files of one run")
     ap.add_argument("--warps", type=int, default=200, help="fluid warps sampled per PART")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--slab", action="store_true", help="cells in x order, lanes' cells trimmed to the row's x reach")
     a = ap.parse_args(argv)
     for f in a.parts:
         total = {}
         for kind in ("fluid", "bound"):
-            r = model(f, a.warps, a.seed, kind)
+            r = model(f, a.warps, a.seed, kind, slab=a.slab)
             total[kind] = r["issue_estimate"] * r["warps_total"]
             print(f"{f.name} t={r['time']:.3f} s, {kind} warps ({r['warps_total']}): per warp {r['neighbours']:.0f} "
                   f"neighbours, pair terms run {r['runs']:.0f} times (SIMT efficiency {r['simt_efficiency']:.3f}), "
-                  f"{r['iterations']:.0f} loop iterations, issue estimate {r['issue_estimate']:.0f} instructions")
+                  f"{r['iterations']:.0f} loop iterations, issue estimate {r['issue_estimate']:.0f} instructions; "
+                  f"pair-term runs over marked hits per cell / row / stencil row / whole stencil "
+                  f"{r['runs_cellmask']:.0f} / {r['runs_rowmask']:.0f} / {r['runs_unitmask']:.0f} / {r['runs_whole']:.0f}")
         print(f"  whole launch: {total['fluid'] + total['bound']:.3e} instructions, "
               f"boundary warps {100 * total['bound'] / (total['fluid'] + total['bound']):.1f} %")
     return 0
