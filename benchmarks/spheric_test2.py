@@ -147,14 +147,12 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, overrides: 
         sim.step()
     wp.synchronize_device(device)
     mem0 = wp.get_mempool_used_mem_high(device) if device.startswith("cuda") else 0
-    if memory_only:
-        return {
-            "device": str(wp.get_device(device).name) if device.startswith("cuda") else "cpu",
-            "memory_only": True, "particles": n, "fluid": int(info.case_nfluid), "bound": int(info.nbound),
-            "warmup_steps": int(sim.snapshot().step) - (rst.step if rst else 0),
-            "peak_gpu_mem_bytes": mem0 if device.startswith("cuda") else None,
-            "bytes_per_particle": (mem0 / n) if mem0 else None, "tuning": str(getattr(sim, "tuning", "")),
-        }
+    case_keys = {"device": str(wp.get_device(device).name) if device.startswith("cuda") else "cpu",
+                 "particles": n, "fluid": int(info.case_nfluid), "bound": int(info.nbound),
+                 "tuning": str(getattr(sim, "tuning", ""))}
+    if memory_only:  # the step counter only: a snapshot would copy the whole state to the host
+        return case_keys | {"memory_only": True, "warmup_steps": sim.nstep - (rst.step if rst else 0),
+                            "peak_gpu_mem_bytes": mem0 or None, "bytes_per_particle": (mem0 / n) if mem0 else None}
     snap0 = sim.snapshot()
     t0_sim, step0 = float(snap0.time), int(snap0.step)
     t_start = rst.time if rst else 0.0
@@ -189,10 +187,8 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, overrides: 
         pieces["rest_of_step"] = ms - sum(pieces.values())
     sort_ops = _time_sort_ops(sim, device, sort_reps) if pieces and sort_reps > 0 else {}
     dt_mean = t_sim / max(done, 1)
-    return {
-        "device": str(wp.get_device(device).name) if device.startswith("cuda") else "cpu",
+    return case_keys | {
         "overrides": dict(overrides or {}), "cell_div": int(getattr(cfg, "cell_div", 1)),
-        "particles": n, "fluid": int(info.case_nfluid), "bound": int(info.nbound),
         "steps_measured": done, "simulated_time_s": t_sim, "wall_s": wall, "ms_per_step": ms,
         "ms_per_step_without_part0": 1000.0 * wall_no_part0 / max(done, 1),
         # the steady step: the wall time less every PART's host copy, each taken as long as the one timed after the
@@ -204,7 +200,6 @@ def measure(case: Path, device: str, steps: int | None, warmup: int, overrides: 
         "steps_for_4s_is_estimate": steps is not None,
         "peak_gpu_mem_bytes": peak, "gpu_mem_before_timing_bytes": mem0,
         "bytes_per_particle": (peak / n) if peak else None,
-        "tuning": str(getattr(sim, "tuning", "")),
         "pieces_ms": pieces,
         "sort_ops_ms": sort_ops, "sorted_fields": [f.name for f in sim.state.sorted_fields()],
         "sort_rows_held": int(getattr(sim.neighbours, "held", 0)),
