@@ -41,6 +41,26 @@ def _gap(p: np.ndarray, o: int, size: float) -> np.ndarray:
     return np.maximum(0.0, np.maximum(o * size - p, p - (o + 1) * size))
 
 
+#: queue depths counted by :func:`model` (1 is the solver's loop)
+QUEUE_DEPTHS = (1, 2, 3, 4)
+
+
+def queue_runs(hits: np.ndarray, depth: int) -> int:
+    """Pair-term runs of a warp whose lanes queue their hits (``hits``: lanes x lockstep steps, in loop order): at
+    each step a lane adds its hit to its queue; when some lane then holds ``depth`` (a warp vote), the warp runs the
+    terms once and every lane with a queued hit takes its oldest; the queues are emptied at the end. Depth 1 is the
+    solver's loop (a run wherever any lane hits); a run takes at most one hit per lane, so the runs are never fewer
+    than the busiest lane's hits."""
+    queue = np.zeros(hits.shape[0], np.int64)
+    runs = 0
+    for step in hits.T:
+        queue += step
+        if queue.max() >= depth:
+            runs += 1
+            queue -= queue > 0
+    return runs + int(queue.max(initial=0))
+
+
 def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid", slab: bool = False) -> dict:
     """Replay the loop for ``nwarps`` random warps of the PART's fluid (``kind`` "fluid": fluid and boundary
     neighbours) or boundary particles ("bound": fluid neighbours only); totals per warp, and ``warps_total``, the
@@ -49,7 +69,9 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid", slab: bo
     Besides the solver's loop (``runs``, ``iterations``) it counts the pair-term runs of loops that would first mark
     each lane's hits and then run the terms over the marks: per cell (``runs_cellmask``: the warp's busiest lane per
     cell), per row of one key space (``runs_rowmask``), per stencil row of both key spaces (``runs_unitmask``) and
-    over the whole stencil (``runs_whole``: a per-lane list of every neighbour). ``slab``: the particles of each cell
+    over the whole stencil (``runs_whole``: a per-lane list of every neighbour), and for a loop that queues hits
+    (``runs_queue`` K = 1..4, :func:`queue_runs`: a warp vote runs the terms once some lane holds K hits, every lane
+    with one joining). ``slab``: the particles of each cell
     in x order and each lane's cells trimmed to the candidates whose x lies within the row's reach (the loop it
     would take if the sort ordered each cell by x; the pairs found are the same).
     """
@@ -80,11 +102,13 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid", slab: bo
     warps = np.random.default_rng(seed).choice(warps, size=min(nwarps, len(warps)), replace=False)
     names = ("neighbours", "runs", "iterations", "runs_cellmask", "runs_rowmask", "runs_unitmask", "runs_whole")
     tot = dict.fromkeys(names, 0)
+    queued = np.zeros(len(QUEUE_DEPTHS), np.int64)
     for w in warps:
         lanes = np.arange(w * 32, min(w * 32 + 32, len(pos)))
         lanes = lanes[fluid[lanes] == (kind == "fluid")]
         pl, ca = loc[lanes], cell[lanes]
         whole = np.zeros(len(lanes), np.int64)
+        series = []  # the warp's hits, lanes x lockstep steps with any hit, in loop order
         for dz in range(-2, 3):
             for dy in range(-2, 3):
                 unit = np.zeros(len(lanes), np.int64)
@@ -127,6 +151,8 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid", slab: bo
                     per_cell = hit.sum(2)  # lane x cell step
                     tot["neighbours"] += int(hit.sum())
                     tot["runs"] += int(hit.any(0).sum())
+                    steps_hit = hit.reshape(len(lanes), -1)
+                    series.append(steps_hit[:, steps_hit.any(0)])
                     tot["iterations"] += int(n.max(0).sum() + steps.max(0).sum())
                     tot["runs_cellmask"] += int(per_cell.max(0).sum())
                     tot["runs_rowmask"] += int(per_cell.sum(1).max())
@@ -134,8 +160,12 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid", slab: bo
                 tot["runs_unitmask"] += int(unit.max(initial=0))
                 whole += unit
         tot["runs_whole"] += int(whole.max(initial=0))
+        if series:
+            hits = np.concatenate(series, 1)
+            queued += [queue_runs(hits, depth) for depth in QUEUE_DEPTHS]
     k = max(len(warps), 1)
     res = {name: v / k for name, v in tot.items()}
+    res["runs_queue"] = {depth: float(q) / k for depth, q in zip(QUEUE_DEPTHS, queued, strict=True)}
     res["simt_efficiency"] = tot["neighbours"] / max(32 * tot["runs"], 1)
     rows = 25 if dims[1] > 1 else 5
     res["issue_estimate"] = res["iterations"] * CANDIDATE_COST + res["runs"] * (
@@ -162,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"neighbours, pair terms run {r['runs']:.0f} times (SIMT efficiency {r['simt_efficiency']:.3f}), "
                   f"{r['iterations']:.0f} loop iterations, issue estimate {r['issue_estimate']:.0f} instructions; "
                   f"pair-term runs over marked hits per cell / row / stencil row / whole stencil "
-                  f"{r['runs_cellmask']:.0f} / {r['runs_rowmask']:.0f} / {r['runs_unitmask']:.0f} / {r['runs_whole']:.0f}")
+                  f"{r['runs_cellmask']:.0f} / {r['runs_rowmask']:.0f} / {r['runs_unitmask']:.0f} / {r['runs_whole']:.0f}; "
+                  "with queues of depth " + " / ".join(f"{d}: {q:.0f}" for d, q in r["runs_queue"].items()))
         print(f"  whole launch: {total['fluid'] + total['bound']:.3e} instructions, "
               f"boundary warps {100 * total['bound'] / (total['fluid'] + total['bound']):.1f} %")
     return 0

@@ -32,3 +32,6 @@ def test_loop_model_finds_every_pair(tmp_path: Path, reference: Path) -> None:
         # marking hits first can only merge runs: whole stencil <= stencil rows <= rows <= cells <= the solver's loop
         assert (res["neighbours"] / 32 <= res["runs_whole"] <= res["runs_unitmask"] <= res["runs_rowmask"]
                 <= res["runs_cellmask"] <= res["runs"])
+        # a queue of depth 1 is the solver's loop; a run takes one hit per lane at most, so no queue beats the list
+        queue = res["runs_queue"]
+        assert queue[1] == res["runs"] and all(res["runs_whole"] <= q <= res["runs"] for q in queue.values())
