@@ -37,9 +37,12 @@ export PYTHONPATH=$PWD:${PYTHONPATH:-} PYTHONUNBUFFERED=1 WARPSPH_REFERENCE=$PWD
 OUT=${OUT:-/tmp/out}; RES=${RES:-/tmp/res}; mkdir -p "$OUT" "$RES"
 ROOT=$PWD
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader
+# whether the case in $1 is complete: gencase writes Case.bi4 and then Case.xml, each atomically, so both must be
+# there (the .bi4 alone is there for a few seconds at dp 0.0011 before the .xml)
+case_ready() { [ -f "$1/out/SphericTest2.bi4" ] && [ -f "$1/out/SphericTest2.xml" ]; }
 # generate SPHERIC Test 2 at dp $1 into $2 once (later stages at the same dp reuse it)
 spheric_case() {
-  [ -f "$2/out/SphericTest2.bi4" ] && return 0
+  case_ready "$2" && return 0
   python3 benchmarks/spheric_test2.py --dp "$1" --generate-only --workdir "$2" \
     --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml > "$RES/log_gencase_$1.txt" 2>&1 && return 0
   echo "gencase at dp $1 failed"; tail -5 "$RES/log_gencase_$1.txt"; return 1
@@ -143,17 +146,17 @@ PY
       # generate a large case in the background (setsid: it outlives this call and runs while the machine is held)
       IFS=: read -r _ dp <<< "$stage"
       work=/tmp/sph_$dp; mkdir -p "$work"
-      if [ -f "$work/out/SphericTest2.bi4" ]; then echo "case at dp $dp already generated"; continue; fi
+      if case_ready "$work"; then echo "case at dp $dp already generated"; continue; fi
       setsid nohup python3 benchmarks/spheric_test2.py --dp "$dp" --generate-only --workdir "$work" \
         --template .devref/benchmarks/SPHERIC_Test2_DamBreak3D_Def_template.xml > "$work/gencase.log" 2>&1 < /dev/null &
       echo "gencase at dp $dp started in the background (pid $!), log $work/gencase.log" ;;
     spheric_wait:*)
-      # wait (at most SECONDS, default 500) for spheric_bg's case; Case.bi4 appears only when complete (atomic write)
+      # wait (at most SECONDS, default 500) for spheric_bg's case (case_ready: its .bi4 and its .xml)
       IFS=: read -r _ dp secs <<< "$stage"
       work=/tmp/sph_$dp; waited=0
-      while [ ! -f "$work/out/SphericTest2.bi4" ] && [ "$waited" -lt "${secs:-500}" ]; do sleep 10; waited=$((waited + 10)); done
+      while ! case_ready "$work" && [ "$waited" -lt "${secs:-500}" ]; do sleep 5; waited=$((waited + 5)); done
       cp "$work/gencase.log" "$RES/log_gencase_$dp.txt" 2>/dev/null
-      if [ -f "$work/out/SphericTest2.bi4" ]; then ls -l "$work/out/SphericTest2.bi4"; else echo "not ready after ${waited} s"; tail -3 "$work/gencase.log"; fi
+      if case_ready "$work"; then ls -l "$work/out/SphericTest2.bi4"; else echo "not ready after ${waited} s"; tail -3 "$work/gencase.log"; fi
       free -g | head -2 ;;
     sphericrun:*)
       IFS=: read -r _ dp tmax tout <<< "$stage"
