@@ -71,9 +71,9 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid", slab: bo
     cell), per row of one key space (``runs_rowmask``), per stencil row of both key spaces (``runs_unitmask``) and
     over the whole stencil (``runs_whole``: a per-lane list of every neighbour), and for a loop that queues hits
     (``runs_queue`` K = 1..4, :func:`queue_runs`: a warp vote runs the terms once some lane holds K hits, every lane
-    with one joining). ``slab``: the particles of each cell
-    in x order and each lane's cells trimmed to the candidates whose x lies within the row's reach (the loop it
-    would take if the sort ordered each cell by x; the pairs found are the same).
+    with one joining). ``slab``: the particles of each cell in x order and each lane's cells trimmed to the
+    candidates whose x lies within the row's reach (the loop it would take if the sort ordered each cell by x; the
+    pairs found are the same).
     """
     from formats import partdata
 
@@ -150,9 +150,10 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid", slab: bo
                     hit = inside & (np.einsum("lckx,lckx->lck", d, d) <= (2.0 * h) ** 2)
                     per_cell = hit.sum(2)  # lane x cell step
                     tot["neighbours"] += int(hit.sum())
-                    tot["runs"] += int(hit.any(0).sum())
-                    steps_hit = hit.reshape(len(lanes), -1)
-                    series.append(steps_hit[:, steps_hit.any(0)])
+                    steps_hit = hit.reshape(len(lanes), -1)  # lanes x lockstep steps (cell step, inner index)
+                    busy = steps_hit.any(0)  # the steps where the solver's loop runs the terms
+                    tot["runs"] += int(busy.sum())
+                    series.append(steps_hit[:, busy])
                     tot["iterations"] += int(n.max(0).sum() + steps.max(0).sum())
                     tot["runs_cellmask"] += int(per_cell.max(0).sum())
                     tot["runs_rowmask"] += int(per_cell.sum(1).max())

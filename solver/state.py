@@ -185,8 +185,6 @@ def bytes_per_particle(options: set[str] | frozenset[str]) -> int:
 
 
 _MAX_LENGTH = 2**31 - 1  # Warp array dimensions are signed 32-bit
-
-
 _WORK_ELEMENT = 16  # bytes: the work block is raw bytes seen only through WORK_VIEWS, allocated as vec4
 
 

@@ -1,6 +1,7 @@
 """benchmarks/loop_model.py replays the force pass's neighbour loop on a PART: it must find exactly the pairs within 2h
 (the solver's culled rows of cells of h lose none, nor do cells trimmed to the x reach), and its counts must be
-consistent (a warp runs the pair terms at least neighbours / 32 times, and marking hits first only merges runs). A 2-D dam break at dp 0.05 on the CPU, 0.06 s (the column has started to move)."""
+consistent (a warp runs the pair terms at least neighbours / 32 times, and marking or queueing hits first only
+merges runs). A 2-D dam break at dp 0.05 on the CPU, 0.06 s (the column has started to move)."""
 
 from __future__ import annotations
 
