@@ -47,7 +47,13 @@ def compile_ptx(tune: str, out: Path) -> Path:
     from solver.physics.smoothing import Wendland
     from solver.physics.viscosity import Artificial
 
-    kernel = force_pass(Wendland, Artificial, Molteni, NoShifting, Dbc, 3, 2, tuning=ForceTuning.parse(tune))
+    tuning = ForceTuning.parse(tune)
+    if tuning.pairs == "once":
+        from solver.passes_once import pairs_once_pass
+
+        kernel = pairs_once_pass(Wendland, Artificial, Molteni, Dbc, 3, 2, tuning=tuning)
+    else:
+        kernel = force_pass(Wendland, Artificial, Molteni, NoShifting, Dbc, 3, 2, tuning=tuning)
     return Path(wp.compile_aot_module(kernel.module, arch=90, module_dir=out, use_ptx=True)[0])
 
 

@@ -15,7 +15,7 @@
 #                         continuing (-partbegin) from the last PART of this machine's previous sphericrun call at
 #                         the same dp: a whole 4 s that needs more than one 10-minute call, e.g. at dp 0.006
 #                         sphericrun:0.006:1.5:0.25, then sphericrun:0.006:2.9:0.25, ... (Run.out of every piece in $RES)
-#   sphericlate:DP:N      spheric:DP:N from the last PART of this machine's sphericrun chain at dp DP (-partbegin): the
+#   sphericlate:DP:N[:TUNE]  spheric:DP:N (TUNE a ForceTuning) from the last PART of this machine's sphericrun chain at dp DP (-partbegin): the
 #                         step's pieces in a late, splashed state (the whole-run average is above the first steps')
 #   sphericmem:DP         the peak GPU memory of SPHERIC Test 2 at dp DP after 3 warm-up steps, nothing timed (no PART
 #                         copies: for the largest case, whose timed stage is a call of its own)
@@ -129,10 +129,11 @@ print(f"  n={r['particles']} peak={r['peak_gpu_mem_bytes']} B/p={r['bytes_per_pa
 PY
       ;;
     sphericlate:*)
-      IFS=: read -r _ dp n <<< "$stage"
+      IFS=: read -r _ dp n tune <<< "$stage"
       from=$(chain_part "$dp")
       [ -z "$from" ] && { echo "no sphericrun PART at dp $dp"; continue; }
-      timeout ${SPHERIC_TIMEOUT:-150} python3 benchmarks/spheric_test2.py --dp "$dp" --steps "$n" ${SPHERIC_ARGS:-} \
+      extra=""; [ -n "${tune:-}" ] && extra="--tune $tune"
+      timeout ${SPHERIC_TIMEOUT:-150} python3 benchmarks/spheric_test2.py --dp "$dp" --steps "$n" $extra ${SPHERIC_ARGS:-} \
         --case "/tmp/sph_$dp/out/SphericTest2" --partbegin $from --json "$RES/$tag.json" > "$RES/log_$tag.txt" 2>&1
       python3 - "$RES/$tag.json" <<'PY' || tail -4 "$RES/log_$tag.txt"
 import json, sys

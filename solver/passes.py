@@ -70,6 +70,9 @@ class ForceTuning:
         grid: ``"case"``: the search cells cover the case's particle limits (the domain's empty room, e.g. the
             +50 % in z of DualSPHysics's examples, costs no cell table); ``"domain"``: the whole domain. The same
             pairs either way (solver.neighbours.CellGrid).
+        pairs: ``"all"``: every particle sums all its neighbours (gather, no atomics); ``"once"``: each pair is
+            computed once and the partner's share added by atomics (``solver.passes_once``; options it does not
+            support use the gather pass).
         search_div: cells per 2h of the neighbour-search grid: 2 (cells of h), 1 (cells of 2h) or 0 (as CellMode).
             The neighbour set is the same; only the candidates visited change. CellMode keeps its own meaning
             (MovLimit = 0.9 Scell). A periodic axis too short for cells of h falls back to cells of 2h.
@@ -83,6 +86,7 @@ class ForceTuning:
     search_div: int = 2
     cull: bool = True
     grid: str = "case"
+    pairs: str = "all"
 
     def __post_init__(self) -> None:
         if self.loop not in ("cells", "rows"):
@@ -91,6 +95,8 @@ class ForceTuning:
             raise ValueError(f"force tuning search_div {self.search_div}: expected 0, 1 or 2")
         if self.grid not in ("case", "domain"):
             raise ValueError(f"force tuning grid {self.grid!r}: expected 'case' or 'domain'")
+        if self.pairs not in ("all", "once"):
+            raise ValueError(f"force tuning pairs {self.pairs!r}: expected 'all' or 'once'")
 
     @classmethod
     def parse(cls, text: str, base: "ForceTuning | None" = None) -> "ForceTuning":
@@ -99,15 +105,15 @@ class ForceTuning:
         kw: dict[str, object] = dict(dataclasses.asdict(base)) if base is not None else {}
         for item in filter(None, (t.strip() for t in text.split(","))):
             key, _, val = item.partition("=")
-            if key in ("loop", "grid"):
+            if key in ("loop", "grid", "pairs"):
                 kw[key] = val
             elif key in ("fast_math", "cull"):
                 kw[key] = val.lower() in ("1", "true", "yes", "on")
             elif key in ("min_blocks", "search_div"):
                 kw[key] = int(val)
             else:
-                raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div, cull "
-                                 "or grid")
+                raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div, cull, "
+                                 "grid or pairs")
         return cls(**kw)
 
 

@@ -38,6 +38,7 @@ from .passes import (
     prepare_interaction,
     shifting_displacement,
 )
+from .passes_once import finish_pairs_once, pairs_once_pass, pairs_once_unsupported
 from .periodic import default_limits, resolve_domain
 from .physics.ddt import DdtParams
 from .physics.eos import Tait
@@ -310,6 +311,17 @@ class Simulation:
                                        config.boundary_option, c.dim, self.cells.cell_div, self.tuning,
                                        self.cells.periodic)
         self.force_blocks = launch_blocks(self.tuning, config.viscosity, shifting)
+        #: each pair computed once (ForceTuning.pairs "once", where the options allow it: solver.passes_once)
+        self.pairs_once = False
+        if self.tuning.pairs == "once":
+            why = pairs_once_unsupported(config.smoothing, config.viscosity, config.ddt, shifting,
+                                         config.boundary_option, self.tuning, self.cells.periodic)
+            if why is None:
+                self.pairs_once = True
+                self.force_kernel = pairs_once_pass(config.smoothing, config.viscosity, config.ddt,
+                                                    config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
+            else:
+                log.info("force tuning pairs=once does not support %s: every particle sums its neighbours", why)
         self.use_shift = int(shifting.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
         self._no_box = wp.zeros(1, dtype=wp.vec3d, device=self.device)
@@ -350,7 +362,8 @@ class Simulation:
     # --- building blocks (launch only, no synchronisation) -----------------------------------------------------
     def kernels(self) -> list:
         """Every kernel the run launches."""
-        ks = [self.force_kernel, prepare_interaction, shifting_displacement, hand_over_tau, diagnostics.mark_dead]
+        ks = [self.force_kernel, prepare_interaction, shifting_displacement, hand_over_tau, diagnostics.mark_dead,
+              finish_pairs_once]
         return ks + self.neighbours.kernels() + self.timestep.kernels() + self.integrator.kernels()
 
     def _load_modules(self) -> None:
@@ -396,6 +409,17 @@ class Simulation:
         if st.n == 0:
             return
         L = self.launcher
+        if self.pairs_once:
+            # the pass adds into the accumulators (atomics), so they start at zero; its viscous dt maximum goes
+            # straight into the dt reduction
+            L.call(st.acerho.zero_)
+            L.call(st.viscdt.zero_)
+            L.launch(self.force_kernel, st.n, [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl,
+                                               st.velrho, self.force_params, self.kernel_params, self.visco_params,
+                                               self.ddt_params, st.acerho, st.viscdt, st.code, self.timestep.red])
+            L.launch(finish_pairs_once, st.n, [self.ctl_i, self.ddt_params, int(self.config.ddt.enabled),
+                                               int(self.config.constants.dim == 2), st.acerho, st.viscdt, st.code])
+            return
         L.launch(self.force_kernel, st.n, [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl,
                                            st.velrho, self._tau, self.force_params, self.kernel_params,
                                            self.visco_params, self.ddt_params, st.acerho, st.viscdt, self._tau_new,

@@ -143,3 +143,63 @@ def test_default_tuning_from_the_environment(monkeypatch):
     monkeypatch.setenv("WARPSPH_FORCE_TUNING", "loop=tiles")
     with pytest.raises(ConfigError, match="WARPSPH_FORCE_TUNING='loop=tiles'"):
         default_tuning()
+
+
+def _stirred_tank(dim: int, ddt: str, pairs: str, device, params: dict[str, str] | None = None):
+    """A tank whose fluid is jittered, stirred and compressed at random (every pair term non-zero), interacted once
+    with ForceTuning ``pairs``; returns the simulation."""
+    from solver_cases import tank_case
+
+    from solver.passes import ForceTuning
+
+    # ny = 9: in 3-D some fluid lies beyond 2h of every wall, so the DBC's DDT cancel leaves it its DDT
+    cfg, ini = tank_case(dim=dim, nx=12, nz=8, ny=9, params={"DensityDT": ddt, "ViscoBoundFactor": "0.5",
+                                                             **(params or {})})
+    rng = np.random.default_rng(5)
+    nb = cfg.particles.nfixed
+    axes = np.array([1.0, float(dim == 3), 1.0])
+    ini.pos[nb:] += rng.uniform(-0.3, 0.3, ini.pos[nb:].shape) * cfg.constants.dp * axes
+    ini.vel[nb:] = (rng.normal(0.0, 0.3, ini.vel[nb:].shape) * axes).astype(np.float32)
+    ini.rhop[nb:] *= (1.0 + rng.uniform(-0.01, 0.01, len(ini.rhop) - nb)).astype(np.float32)
+    sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(pairs=pairs))
+    sim.interact()
+    return sim
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_pairs_once_agrees_with_the_gather_pass(device, dim):
+    """Each pair computed once, the partner's share added by atomics (ForceTuning.pairs "once"), gives the gather
+    pass's interaction: acceleration and drho/dt of every particle (walls included: their continuity comes from the
+    fluid's scatter) within 1e-5 of the largest value (float32 sums in another order, as the loop tests above); the
+    DDT part alone (DDT on minus off, Molteni and Fourtakas, whose wall neighbours cancel it, and Fourtakas full,
+    whose walls are skipped) within 1e-4 of its largest value (it is ~1 % of drho/dt here, so it carries more of
+    the continuity sum's rounding); the viscous dt term's maximum, which the pair-once pass puts straight into the dt
+    reduction, within 1e-6; the pass's near-wall flag is cleared from ``code`` again."""
+    out = {}
+    for pairs in ("all", "once"):
+        for ddt in ("0", "1", "2", "3"):
+            sim = _stirred_tank(dim, ddt, pairs, device)
+            assert sim.pairs_once == (pairs == "once")
+            order = np.argsort(sim.state.download("idp"))
+            vdt = (float(sim.timestep.red.numpy()[2]) if sim.pairs_once
+                   else float(sim.state.download("viscdt").max()))
+            code = sim.state.download("code")
+            out[pairs, ddt] = sim.state.download("acerho")[order].astype(np.float64), vdt, code[order]
+    for ddt in ("0", "1", "2", "3"):
+        (ref, vref, cref), (got, vgot, cgot) = out["all", ddt], out["once", ddt]
+        assert np.abs(ref[:, 2]).max() > 1.0 and vref > 0
+        for k in range(4):
+            assert np.abs(ref[:, k] - got[:, k]).max() <= 1e-5 * max(np.abs(ref[:, k]).max(), 1e-3), (ddt, k)
+        assert abs(vgot - vref) <= 1e-6 * vref
+        assert np.array_equal(cref, cgot)
+        if ddt != "0":
+            dref = ref[:, 3] - out["all", "0"][0][:, 3]
+            dgot = got[:, 3] - out["once", "0"][0][:, 3]
+            assert np.abs(dref).max() > 0
+            assert np.abs(dref - dgot).max() <= 1e-4 * np.abs(dref).max(), ddt
+
+
+def test_pairs_once_falls_back_where_unsupported(device):
+    """Options the pair-once pass does not implement (here laminar viscosity) keep the gather pass."""
+    sim = _stirred_tank(2, "1", "once", device, {"ViscoTreatment": "3", "Visco": "1e-6"})
+    assert not sim.pairs_once
