@@ -133,12 +133,13 @@ def test_default_tuning_from_the_environment(monkeypatch):
 
     monkeypatch.delenv("WARPSPH_FORCE_TUNING", raising=False)
     assert default_tuning() == DEFAULT_TUNING == ForceTuning()
-    # Warp's CPU device does not cull (measured slower there); the variable still overrides field by field
-    assert default_tuning("cpu") == CPU_TUNING == ForceTuning(cull=False)
+    # Warp's CPU device does not cull and computes each pair once (both measured faster there); the variable still
+    # overrides field by field
+    assert default_tuning("cpu") == CPU_TUNING == ForceTuning(cull=False, pairs="once")
     monkeypatch.setenv("WARPSPH_FORCE_TUNING", "fast_math=0,search_div=1")
     assert default_tuning() == ForceTuning(fast_math=False, search_div=1)
-    assert default_tuning("cpu") == ForceTuning(fast_math=False, search_div=1, cull=False)
-    monkeypatch.setenv("WARPSPH_FORCE_TUNING", "cull=1")
+    assert default_tuning("cpu") == ForceTuning(fast_math=False, search_div=1, cull=False, pairs="once")
+    monkeypatch.setenv("WARPSPH_FORCE_TUNING", "cull=1,pairs=all")
     assert default_tuning("cpu") == DEFAULT_TUNING
     monkeypatch.setenv("WARPSPH_FORCE_TUNING", "loop=tiles")
     with pytest.raises(ConfigError, match="WARPSPH_FORCE_TUNING='loop=tiles'"):
