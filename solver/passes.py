@@ -159,6 +159,25 @@ _FORCE_PASSES: dict[tuple, object] = {}
 
 
 @wp.func
+def candidate_offset(posl: wp.array(dtype=wp.vec4), j: int, pu: wp.vec3):
+    """Candidate j of a neighbour loop: its ``posl`` entry (cell-local position, pressure), the pair offset r_ab from
+    a's position ``pu`` in the frame of j's cell, and |r_ab|^2 (one 16-byte load; inlined, the same code as written
+    in the loop)."""
+    pb = load_vec4(posl, j)
+    dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
+    return pb, dx, wp.dot(dx, dx)
+
+
+@wp.func
+def key_space(side: int, grid: Grid, fp: ForceParams, vp: ViscoParams):
+    """A fluid particle's neighbours of one key space: side 0 the fluid (keys from nct, the fluid mass, Visco), side
+    1 the walls (keys from 0, the boundary mass, Visco * ViscoBoundFactor)."""
+    if side == 1:
+        return 0, fp.massb, vp.visco_bound
+    return grid.nct, fp.massf, vp.visco
+
+
+@wp.func
 def in_support(r2: float, ks2: float, keep_self: int) -> bool:
     """Whether a candidate at squared distance r2 is a neighbour: r^2 <= (2h)^2 and, unless ``keep_self`` (a
     compile-time 1 for kernels whose F(0) is finite: every pair term is exactly 0 for r_ab = 0, so the self-pair
@@ -323,9 +342,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 while cur[0] < cur[5]:  # one inner loop per cell of the unit, whose frame is fixed over it
                     pu = cursor_frame(grid, cur, pl, pu)
                     for j in range(cur[0], cur[1]):
-                        pb = load_vec4(posl, j)
-                        dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
-                        r2 = wp.dot(dx, dx)
+                        pb, dx, r2 = candidate_offset(posl, j, pu)
                         if not in_support(r2, fp.ks2, wp.static(zero_i)):
                             continue
                         fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
@@ -360,13 +377,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                                  wp.static(per))
             for side in range(2):
                 wall = side == 1
-                space = grid.nct
-                massb = fp.massf
-                viscof = vp.visco
-                if wall:
-                    space = 0
-                    massb = fp.massb
-                    viscof = vp.visco_bound
+                space, massb, viscof = key_space(side, grid, fp, vp)
                 vscale = float(0.0)
                 if wp.static(visc_dx):
                     vscale = wp.static(visc_scale_fn)(massb, viscof, vp)
@@ -376,9 +387,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
                 while cur[0] < cur[5]:  # one inner loop per cell of the unit, whose frame is fixed over it
                     pu = cursor_frame(grid, cur, pl, pu)
                     for j in range(cur[0], cur[1]):
-                        pb = load_vec4(posl, j)
-                        dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
-                        r2 = wp.dot(dx, dx)
+                        pb, dx, r2 = candidate_offset(posl, j, pu)
                         # a miss leaves the loop body at once: with the terms under an `if`, Warp merges every
                         # accumulator after it (one select each per candidate)
                         if not in_support(r2, fp.ks2, wp.static(zero_i)):

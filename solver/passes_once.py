@@ -33,7 +33,7 @@ from .neighbours import (
     unit_cursor,
     unit_frame,
 )
-from .passes import DEFAULT_TUNING, ForceParams, ForceTuning, in_support
+from .passes import DEFAULT_TUNING, ForceParams, ForceTuning, candidate_offset, in_support, key_space
 from .physics.ddt import DdtParams
 from .physics.viscosity import ViscoParams
 from .state import CI_FROZEN, CI_NP, CI_NPB
@@ -189,13 +189,7 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
                 wall = side == 1
                 if not wall and u < wp.static(center):
                     continue  # the rows behind: their particles take the pair
-                space = grid.nct
-                massb = fp.massf
-                viscof = vp.visco
-                if wall:
-                    space = 0
-                    massb = fp.massb
-                    viscof = vp.visco_bound
+                space, massb, viscof = key_space(side, grid, fp, vp)
                 vscale = wp.static(visc_scale_fn)(massb, viscof, vp)
                 ahead = (not wall) and u == wp.static(center)
                 wu = win
@@ -209,9 +203,7 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
                 while cur[0] < cur[5]:
                     pu = cursor_frame(grid, cur, pl, pu)
                     for j in range(cur[0], cur[1]):
-                        pb = load_vec4(posl, j)
-                        dx = wp.vec3(pu[0] - pb[0], pu[1] - pb[1], pu[2] - pb[2])
-                        r2 = wp.dot(dx, dx)
+                        pb, dx, r2 = candidate_offset(posl, j, pu)
                         if not in_support(r2, fp.ks2, wp.static(zero_i)):
                             continue
                         fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
