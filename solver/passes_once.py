@@ -8,11 +8,15 @@ continuity and DDT summands follow from the same pair data). A fluid particle al
 adds the wall's continuity summand to it, so wall particles compute nothing. The accumulators must be zero before
 the pass (:func:`solver.run.Simulation.interact` clears them) and :data:`finish_pairs_once` completes them.
 
-Where the arrays go (no bytes beyond the gather pass's): ``acerho`` as before; the DDT sum D_a (before its factor
-delta 2h c0) in the ``viscdt`` array; the viscous dt term's maximum straight into the dt reduction ``red[2]`` (one
-atomic per warp: only the maximum over all particles is used, sph-core.md 6); the flag "a has a wall neighbour"
-(DBC with Molteni or Fourtakas: such a particle gets no DDT, as in the gather pass) in bit 7 of ``code``, which
-the finishing kernel clears again.
+Where the arrays go (no bytes beyond the gather pass's, but one bit per cell):
+- ``acerho`` as before. A partner's DDT summand, times delta 2h c0, rides in the same atomic as its continuity
+  summand. With DBC and Molteni or Fourtakas a wall neighbour cancels a particle's DDT; a partner in a cell with a
+  wall in reach (``wall_cells``, marked once by :data:`mark_wall_cells`) gets its DDT summand apart, in the
+  ``viscdt`` array, which :data:`finish_pairs_once` adds unless the partner has a wall neighbour.
+- The viscous dt term's maximum goes straight into the dt reduction ``red[2]`` (one atomic per warp: only the maximum
+  over all particles is used, sph-core.md 6).
+- The flag "a has a wall neighbour" (DBC with Molteni or Fourtakas) is bit 7 of ``code``, which the finishing kernel
+  clears again.
 
 Supported: artificial viscosity, no SPS, no shifting, a kernel without tensile correction (Wendland), DBC, the row
 loop, no periodic axis (:func:`pairs_once_unsupported` says why not otherwise).
@@ -132,8 +136,8 @@ _PASSES: dict[tuple, object] = {}
 def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tuning: ForceTuning = DEFAULT_TUNING):
     """Return the pair-once interaction kernel for the option classes (see the module docstring for which).
 
-    Kernel arguments: ``grid, begin, pos, ctl_i, posl, velrho, fp, kp, vp, dp, acerho, dsum, code, red``; launch it
-    over n threads, thread t taking particle npb + t (walls compute nothing).
+    Kernel arguments: ``grid, begin, pos, ctl_i, posl, velrho, fp, kp, vp, dp, acerho, dsum, code, red,
+    wall_cells``; launch it over n threads, thread t taking particle npb + t (walls compute nothing).
     """
     key = ("once", smooth.name, visc.name, ddt.name, boundary.name, int(dim), int(cell_div), tuning)
     if key in _PASSES:
@@ -163,7 +167,8 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
                             ctl_i: wp.array(dtype=wp.int32), posl: wp.array(dtype=wp.vec4),
                             velrho: wp.array(dtype=wp.vec4), fp: ForceParams, kp: SmoothParams, vp: ViscoParams,
                             dp: DdtParams, acerho: wp.array(dtype=wp.vec4), dsum: wp.array(dtype=float),
-                            code: wp.array(dtype=wp.uint32), red: wp.array(dtype=float)):
+                            code: wp.array(dtype=wp.uint32), red: wp.array(dtype=float),
+                            wall_cells: wp.array(dtype=wp.uint32)):
         if ctl_i[CI_FROZEN] != 0:
             return
         i = ctl_i[CI_NPB] + wp.tid()
@@ -200,8 +205,15 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
                 cur = unit_cursor(su)
                 if ahead:
                     cur[0] = i + 1
+                # the fluid cells of this row (an empty row never enters the loop below)
+                rowk = grid.ncx * ((cell[1] + win[0]) + grid.ncy * (cell[2] + win[1])) + cell[0]
                 while cur[0] < cur[5]:
                     pu = cursor_frame(grid, cur, pl, pu)
+                    near_cell = int(0)  # the partners' cell has a wall in reach: their DDT may be cancelled
+                    if wp.static(ddt_wall_cancel):
+                        if not wall:
+                            k = rowk + cur[6]
+                            near_cell = int((wall_cells[k >> 5] >> wp.uint32(k & 31)) & wp.uint32(1))
                     for j in range(cur[0], cur[1]):
                         pb, dx, r2 = candidate_offset(posl, j, pu)
                         if not in_support(r2, fp.ks2, wp.static(zero_i)):
@@ -226,19 +238,24 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
                         fa = (cvisc * fac - pf) * dx
                         ace = ace + fa
                         if not wall:
-                            # equal masses: b's acceleration is -fa
-                            scatter_vec4(acerho, j, wp.vec4(-fa[0], -fa[1], -fa[2], arhob))
                             if wp.static(ddt_on):
                                 ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, vfac, rhoa, rhob, dp)
-                                scatter_f32(dsum, j, wp.static(ddt_fn)(-dx[2], r2, ore2, mfa * fac, rhob, rhoa, dp))
+                                ddtb = wp.static(ddt_fn)(-dx[2], r2, ore2, mfa * fac, rhob, rhoa, dp)
+                                if near_cell != 0:
+                                    scatter_f32(dsum, j, ddtb)  # kept apart: b's walls may cancel it
+                                else:
+                                    arhob += dp.coef * ddtb
+                            # equal masses: b's acceleration is -fa
+                            scatter_vec4(acerho, j, wp.vec4(-fa[0], -fa[1], -fa[2], arhob))
                     cur = cursor_next(cur)
-        scatter_vec4(acerho, i, wp.vec4(ace[0], ace[1], ace[2], arho * rhoa))
+        arho = arho * rhoa
         if wp.static(ddt_on):
-            scatter_f32(dsum, i, ddt_sum)
+            if near_wall == 0 or wp.static(not ddt_wall_cancel):
+                arho += dp.coef * ddt_sum
+        scatter_vec4(acerho, i, wp.vec4(ace[0], ace[1], ace[2], arho))
         if wp.static(ddt_wall_cancel):
-            c = code[i]
             if near_wall != 0:
-                code[i] = c | wp.uint32(NEAR_WALL_BIT)
+                code[i] = code[i] | wp.uint32(NEAR_WALL_BIT)
         warp_max_into(red, 2, vdt)
 
     _PASSES[key] = compute_forces_once
@@ -246,10 +263,37 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
 
 
 @wp.kernel
-def finish_pairs_once(ctl_i: wp.array(dtype=wp.int32), dp: DdtParams, ddt_on: int, two_d: int,
+def mark_wall_cells(grid: Grid, pos: wp.array(dtype=wp.vec3d), ctl_i: wp.array(dtype=wp.int32),
+                    wall_cells: wp.array(dtype=wp.uint32)):
+    """Set bit k of ``wall_cells`` for every cell k within the stencil (sdiv cells per axis) of a wall particle: a
+    fluid particle in an unmarked cell has no wall within 2h, so its DDT is never cancelled. Once per run, for fixed
+    walls (cell k counts fluid keys from 0; no periodic axes)."""
+    i = wp.tid()
+    if i >= ctl_i[CI_NPB]:
+        return
+    c = cell_of(grid, pos[i])
+    s = grid.sdiv
+    sy = s
+    if grid.dim == 2:
+        sy = 0
+    for oz in range(-s, s + 1):
+        for oy in range(-sy, sy + 1):
+            for ox in range(-s, s + 1):
+                x = c[0] + ox
+                y = c[1] + oy
+                z = c[2] + oz
+                if x >= 0 and x < grid.ncx and y >= 0 and y < grid.ncy and z >= 0 and z < grid.ncz:
+                    k = x + grid.ncx * (y + grid.ncy * z)
+                    wp.atomic_or(wall_cells, k >> 5, wp.uint32(1) << wp.uint32(k & 31))
+
+
+@wp.kernel
+def finish_pairs_once(ctl_i: wp.array(dtype=wp.int32), dp: DdtParams, ddt_cancel: int, two_d: int,
                       acerho: wp.array(dtype=wp.vec4), dsum: wp.array(dtype=float), code: wp.array(dtype=wp.uint32)):
-    """After :func:`pairs_once_pass`: drho/dt += delta 2h c0 D_a unless a has a wall neighbour (the flag is cleared),
-    a_y = 0 in 2-D; ``dsum`` (the ``viscdt`` array) is set to 0, below the pass's maximum in the dt reduction."""
+    """After :func:`pairs_once_pass`: drho/dt += delta 2h c0 D_a (the partners' DDT summands kept apart, those of a
+    particle in a cell with a wall in reach) unless a has a wall neighbour (the flag is cleared); a_y = 0 in 2-D;
+    ``dsum`` (the ``viscdt`` array) is set to 0, below the pass's maximum in the dt reduction. ``ddt_cancel``: the
+    variant's DDT is cancelled by wall neighbours (else no summand was kept apart)."""
     i = wp.tid()
     if ctl_i[CI_FROZEN] != 0:
         return
@@ -260,7 +304,7 @@ def finish_pairs_once(ctl_i: wp.array(dtype=wp.int32), dp: DdtParams, ddt_on: in
     c = code[i]
     ar = acerho[i]
     w = ar[3]
-    if ddt_on != 0:
+    if ddt_cancel != 0:
         if (c & wp.uint32(NEAR_WALL_BIT)) == wp.uint32(0):
             w += dp.coef * dsum[i]
         else:

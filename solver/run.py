@@ -38,7 +38,7 @@ from .passes import (
     prepare_interaction,
     shifting_displacement,
 )
-from .passes_once import finish_pairs_once, pairs_once_pass, pairs_once_unsupported
+from .passes_once import finish_pairs_once, mark_wall_cells, pairs_once_pass, pairs_once_unsupported
 from .periodic import default_limits, resolve_domain
 from .physics.ddt import DdtParams
 from .physics.eos import Tait
@@ -318,6 +318,8 @@ class Simulation:
                                          config.boundary_option, self.tuning, self.cells.periodic)
             if why is None:
                 self.pairs_once = True
+                self.pairs_once_cancel = config.ddt.enabled and config.ddt.wall_rule(
+                    config.boundary_option.wall_kind) == "cancel"
                 self.force_kernel = pairs_once_pass(config.smoothing, config.viscosity, config.ddt,
                                                     config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
             else:
@@ -354,9 +356,21 @@ class Simulation:
             if hasattr(z, "setup"):
                 z.setup(self)
         self.sort()
-        if not np.isin(ptype, (TYPE_MOVING, TYPE_FLOATING)).any():
+        walls_fixed = not np.isin(ptype, (TYPE_MOVING, TYPE_FLOATING)).any()
+        if walls_fixed:
             # fixed walls keep their rows: later sorts order only what can move (same order, fewer rows)
             self.neighbours.hold_boundary()
+        if self.pairs_once:
+            # the cells with a wall in reach (one bit each), where the pair-once pass keeps a partner's DDT summand
+            # apart; with walls that move, every cell
+            nwords = (self.cells.nct + 31) // 32
+            if walls_fixed:
+                self.wall_cells = wp.zeros(nwords, dtype=wp.uint32, device=self.device)
+                if st.n:
+                    wp.launch(mark_wall_cells, st.n, [self.cells.grid, st.pos, self.ctl_i, self.wall_cells],
+                              device=self.device)
+            else:
+                self.wall_cells = wp.full(nwords, 0xFFFFFFFF, dtype=wp.uint32, device=self.device)
         self._part0_done = False
 
     # --- building blocks (launch only, no synchronisation) -----------------------------------------------------
@@ -416,8 +430,9 @@ class Simulation:
             L.call(st.viscdt.zero_)
             L.launch(self.force_kernel, st.n, [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl,
                                                st.velrho, self.force_params, self.kernel_params, self.visco_params,
-                                               self.ddt_params, st.acerho, st.viscdt, st.code, self.timestep.red])
-            L.launch(finish_pairs_once, st.n, [self.ctl_i, self.ddt_params, int(self.config.ddt.enabled),
+                                               self.ddt_params, st.acerho, st.viscdt, st.code, self.timestep.red,
+                                               self.wall_cells])
+            L.launch(finish_pairs_once, st.n, [self.ctl_i, self.ddt_params, int(self.pairs_once_cancel),
                                                int(self.config.constants.dim == 2), st.acerho, st.viscdt, st.code])
             return
         L.launch(self.force_kernel, st.n, [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl,

@@ -167,6 +167,15 @@ def _stirred_tank(dim: int, ddt: str, pairs: str, device, params: dict[str, str]
     return sim
 
 
+def _fluid_cell_marks(sim) -> np.ndarray:
+    """Whether each fluid particle's cell is marked as having a wall in reach (the pair-once pass's ``wall_cells``)."""
+    cells = sim.cells
+    bits = np.unpackbits(sim.wall_cells.numpy().view(np.uint8), bitorder="little")[:cells.nct]
+    pos = sim.state.download("pos")[(sim.state.download("code") & 3) == 3]
+    c = np.clip(np.floor((pos - cells.cmin) / cells.scell).astype(int), 0, np.array(cells.ncells) - 1)
+    return bits[c[:, 0] + cells.ncells[0] * (c[:, 1] + cells.ncells[1] * c[:, 2])].astype(bool)
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_pairs_once_agrees_with_the_gather_pass(device, dim):
     """Each pair computed once, the partner's share added by atomics (ForceTuning.pairs "once"), gives the gather
@@ -175,12 +184,16 @@ def test_pairs_once_agrees_with_the_gather_pass(device, dim):
     DDT part alone (DDT on minus off, Molteni and Fourtakas, whose wall neighbours cancel it, and Fourtakas full,
     whose walls are skipped) within 1e-4 of its largest value (it is ~1 % of drho/dt here, so it carries more of
     the continuity sum's rounding); the viscous dt term's maximum, which the pair-once pass puts straight into the dt
-    reduction, within 1e-6; the pass's near-wall flag is cleared from ``code`` again."""
+    reduction, within 1e-6; the pass's near-wall flag is cleared from ``code`` again. Some fluid lies in cells with
+    a wall in reach and some does not, so both ways of a partner's DDT summand are checked."""
     out = {}
     for pairs in ("all", "once"):
         for ddt in ("0", "1", "2", "3"):
             sim = _stirred_tank(dim, ddt, pairs, device)
             assert sim.pairs_once == (pairs == "once")
+            if sim.pairs_once:  # both ways of a partner's DDT summand are taken (kept apart, or with its continuity)
+                marks = _fluid_cell_marks(sim)
+                assert marks.any() and not marks.all()
             order = np.argsort(sim.state.download("idp"))
             vdt = (float(sim.timestep.red.numpy()[2]) if sim.pairs_once
                    else float(sim.state.download("viscdt").max()))
