@@ -136,7 +136,8 @@ DEFAULT_TUNING = ForceTuning()
 #: on Warp's CPU device: no culling (its square root and divisions per row cost more there than the skipped
 #: candidates save: pump case at dp 0.02 133 -> 110 ms per step, SPHERIC at dp 0.04 71-87 -> 64-69; same pairs), and
 #: each pair computed once where the options allow it (no atomics to pay on the CPU: SPHERIC at dp 0.04 interaction
-#: 73.8 -> 37.2 ms, the 2-D dam break at dp 0.02 5.6 -> 4.0 ms per step)
+#: 73.8 -> 37.2 ms, and 44.3 -> 24.3 on a quieter run after 73a7861; the 2-D dam break at dp 0.02 5.6 -> 4.0 ms per
+#: step)
 CPU_TUNING = dataclasses.replace(DEFAULT_TUNING, cull=False, pairs="once")
 
 
