@@ -170,6 +170,14 @@ def candidate_offset(posl: wp.array(dtype=wp.vec4), j: int, pu: wp.vec3):
 
 
 @wp.func
+def own_state(posl: wp.array(dtype=wp.vec4), velrho: wp.array(dtype=wp.vec4), i: int):
+    """Particle i's cell-local position, velocity, density and pressure, as a pass's neighbour loop uses them."""
+    pa = posl[i]
+    va4 = velrho[i]
+    return wp.vec3(pa[0], pa[1], pa[2]), wp.vec3(va4[0], va4[1], va4[2]), va4[3], pa[3]
+
+
+@wp.func
 def key_space(side: int, grid: Grid, fp: ForceParams, vp: ViscoParams):
     """A fluid particle's neighbours of one key space: side 0 the fluid (keys from nct, the fluid mass, Visco), side
     1 the walls (keys from 0, the boundary mass, Visco * ViscoBoundFactor)."""
@@ -321,12 +329,7 @@ def force_pass(smooth, visc, ddt, shift, boundary, dim: int, cell_div: int = 1,
         if i >= ctl_i[CI_NP]:
             return
         npb = ctl_i[CI_NPB]
-        pa = posl[i]
-        pl = wp.vec3(pa[0], pa[1], pa[2])
-        va4 = velrho[i]
-        va = wp.vec3(va4[0], va4[1], va4[2])
-        rhoa = va4[3]
-        pressa = pa[3]
+        pl, va, rhoa, pressa = own_state(posl, velrho, i)
         cell = cell_of(grid, pos[i])
         nunits = grid.nstencil
         if wp.static(rows):

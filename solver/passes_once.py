@@ -37,7 +37,7 @@ from .neighbours import (
     unit_cursor,
     unit_frame,
 )
-from .passes import DEFAULT_TUNING, ForceParams, ForceTuning, candidate_offset, in_support, key_space
+from .passes import DEFAULT_TUNING, ForceParams, ForceTuning, candidate_offset, in_support, key_space, own_state
 from .physics.ddt import DdtParams
 from .physics.viscosity import ViscoParams
 from .state import CI_FROZEN, CI_NP, CI_NPB
@@ -133,6 +133,12 @@ def pairs_once_unsupported(smooth, visc, ddt, shift, boundary, tuning: ForceTuni
 _PASSES: dict[tuple, object] = {}
 
 
+def once_launch_blocks(tuning: ForceTuning) -> int:
+    """The blocks of 256 threads per SM the pass is compiled for: ``tuning.min_blocks``, or with -1 (default) 5 (48
+    registers): at 6 (40 registers) its neighbour loops spill (SASS, ``benchmarks/force_pass_ptx.py --sass``)."""
+    return int(tuning.min_blocks) if tuning.min_blocks >= 0 else 5
+
+
 def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tuning: ForceTuning = DEFAULT_TUNING):
     """Return the pair-once interaction kernel for the option classes (see the module docstring for which).
 
@@ -147,8 +153,7 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
     kernel_options = {"module": "unique", "enable_backward": False}
     if tuning.fast_math:
         kernel_options["module_options"] = {"fast_math": True}
-    # 5 blocks of 256 (48 registers): at 6 (40 registers) the neighbour loops spill (SASS, force_pass_ptx.py --sass)
-    blocks = tuning.min_blocks if tuning.min_blocks >= 0 else 5
+    blocks = once_launch_blocks(tuning)
     if blocks > 0:
         kernel_options["launch_bounds"] = (256, blocks)
     ddt_on = bool(ddt.enabled)
@@ -174,12 +179,7 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
         i = ctl_i[CI_NPB] + wp.tid()
         if i >= ctl_i[CI_NP]:
             return
-        pa = posl[i]
-        pl = wp.vec3(pa[0], pa[1], pa[2])
-        va4 = velrho[i]
-        va = wp.vec3(va4[0], va4[1], va4[2])
-        rhoa = va4[3]
-        pressa = pa[3]
+        pl, va, rhoa, pressa = own_state(posl, velrho, i)
         orhoa = recip_once(rhoa)
         cell = cell_of(grid, pos[i])
         ace = wp.vec3(0.0)

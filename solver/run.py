@@ -38,7 +38,13 @@ from .passes import (
     prepare_interaction,
     shifting_displacement,
 )
-from .passes_once import finish_pairs_once, mark_wall_cells, pairs_once_pass, pairs_once_unsupported
+from .passes_once import (
+    finish_pairs_once,
+    mark_wall_cells,
+    once_launch_blocks,
+    pairs_once_pass,
+    pairs_once_unsupported,
+)
 from .periodic import default_limits, resolve_domain
 from .physics.ddt import DdtParams
 from .physics.eos import Tait
@@ -307,23 +313,26 @@ class Simulation:
         self.eos_params = Tait.Params()
         Tait.fill(self.eos_params, c.b, c.rho0, c.gamma)
 
-        self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, shifting,
-                                       config.boundary_option, c.dim, self.cells.cell_div, self.tuning,
-                                       self.cells.periodic)
-        self.force_blocks = launch_blocks(self.tuning, config.viscosity, shifting)
         #: each pair computed once (ForceTuning.pairs "once", where the options allow it: solver.passes_once)
         self.pairs_once = False
         if self.tuning.pairs == "once":
             why = pairs_once_unsupported(config.smoothing, config.viscosity, config.ddt, shifting,
                                          config.boundary_option, self.tuning, self.cells.periodic)
-            if why is None:
-                self.pairs_once = True
-                self.pairs_once_cancel = config.ddt.enabled and config.ddt.wall_rule(
-                    config.boundary_option.wall_kind) == "cancel"
-                self.force_kernel = pairs_once_pass(config.smoothing, config.viscosity, config.ddt,
-                                                    config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
-            else:
+            self.pairs_once = why is None
+            if why is not None:
                 log.info("force tuning pairs=once does not support %s: every particle sums its neighbours", why)
+        #: the pair-once pass's DDT is cancelled by wall neighbours (DBC with Molteni or Fourtakas)
+        self.pairs_once_cancel = self.pairs_once and config.ddt.enabled and config.ddt.wall_rule(
+            config.boundary_option.wall_kind) == "cancel"
+        if self.pairs_once:
+            self.force_kernel = pairs_once_pass(config.smoothing, config.viscosity, config.ddt,
+                                                config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
+        else:
+            self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, shifting,
+                                           config.boundary_option, c.dim, self.cells.cell_div, self.tuning,
+                                           self.cells.periodic)
+        self.force_blocks = (once_launch_blocks(self.tuning) if self.pairs_once
+                             else launch_blocks(self.tuning, config.viscosity, shifting))
         self.use_shift = int(shifting.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
         self._no_box = wp.zeros(1, dtype=wp.vec3d, device=self.device)
@@ -432,8 +441,10 @@ class Simulation:
                                                st.velrho, self.force_params, self.kernel_params, self.visco_params,
                                                self.ddt_params, st.acerho, st.viscdt, st.code, self.timestep.red,
                                                self.wall_cells])
-            L.launch(finish_pairs_once, st.n, [self.ctl_i, self.ddt_params, int(self.pairs_once_cancel),
-                                               int(self.config.constants.dim == 2), st.acerho, st.viscdt, st.code])
+            two_d = self.config.constants.dim == 2
+            if self.pairs_once_cancel or two_d:  # else nothing is left to finish (the DDT sums are all in acerho)
+                L.launch(finish_pairs_once, st.n, [self.ctl_i, self.ddt_params, int(self.pairs_once_cancel),
+                                                   int(two_d), st.acerho, st.viscdt, st.code])
             return
         L.launch(self.force_kernel, st.n, [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl,
                                            st.velrho, self._tau, self.force_params, self.kernel_params,
