@@ -14,7 +14,9 @@
 #   sphericrun:DP:TMAX:TOUT  SPHERIC Test 2 through the command line (warpsph -gpu) to TMAX s, PARTs every TOUT s,
 #                         continuing (-partbegin) from the last PART of this machine's previous sphericrun call at
 #                         the same dp: a whole 4 s that needs more than one 10-minute call, e.g. at dp 0.006
-#                         sphericrun:0.006:1.5:0.25, then sphericrun:0.006:2.9:0.25, ... (Run.out of every piece in $RES)
+#                         sphericrun:0.006:1.5:0.25, then sphericrun:0.006:2.9:0.25, ... (Run.out, Run.csv and
+#                         RunPARTs.csv (dt min/max per PART) of every piece in $RES); SPHERICRUN_CHAIN=DIR keeps a
+#                         chain apart from the default /tmp/sphrun_DP (e.g. one per force tuning)
 #   sphericlate:DP:N[:TUNE]  spheric:DP:N (TUNE a ForceTuning) from the last PART of this machine's sphericrun chain at dp DP (-partbegin): the
 #                         step's pieces in a late, splashed state (the whole-run average is above the first steps')
 #   sphericmem:DP         the peak GPU memory of SPHERIC Test 2 at dp DP after 3 warm-up steps, nothing timed (no PART
@@ -50,7 +52,7 @@ spheric_case() {
 # "N DIR" of the last PART of this machine's sphericrun chain at dp $1 (nothing when there is none)
 chain_part() {
   local last num
-  last=$(ls /tmp/sphrun_$1/run_*/data/Part_*.bi4 2>/dev/null | sort -t_ -k3 | tail -1)
+  last=$(ls ${SPHERICRUN_CHAIN:-/tmp/sphrun_$1}/run_*/data/Part_*.bi4 2>/dev/null | sort -V | tail -1)
   [ -z "$last" ] && return 0
   num=${last##*Part_}; echo "$((10#${num%.bi4})) $(dirname "$last")"
 }
@@ -163,7 +165,7 @@ PY
       IFS=: read -r _ dp tmax tout <<< "$stage"
       work=/tmp/sph_$dp
       spheric_case "$dp" "$work" || continue
-      chain=/tmp/sphrun_$dp; mkdir -p "$chain"
+      chain=${SPHERICRUN_CHAIN:-/tmp/sphrun_$dp}; mkdir -p "$chain"
       k=$(find "$chain" -maxdepth 1 -name 'run_*' | wc -l)
       restart=()
       if [ "$k" -gt 0 ]; then
@@ -176,6 +178,7 @@ PY
         "-tmax:$tmax" "-tout:$tout" "${restart[@]}" > "$RES/log_sphericrun_${dp}_$k.txt" 2>&1
       cp "$chain/run_$k/Run.out" "$RES/sphericrun_${dp}_Run_$k.out" 2>/dev/null
       cp "$chain/run_$k/Run.csv" "$RES/sphericrun_${dp}_Run_$k.csv" 2>/dev/null
+      cp "$chain/run_$k/RunPARTs.csv" "$RES/sphericrun_${dp}_RunPARTs_$k.csv" 2>/dev/null
       grep -E "Steps:|Simulation Runtime|Physical time" "$chain/run_$k/Run.out" 2>/dev/null || tail -4 "$RES/log_sphericrun_${dp}_$k.txt" ;;
     ncu:*)
       IFS=: read -r _ dp mode tune <<< "$stage"
