@@ -243,6 +243,9 @@ class Simulation:
                 raise CaseError(f"{int(bad.sum())} initial fluid densities are outside RhopOutMin/Max "
                                 f"[{config.rhop_out_min:g}, {config.rhop_out_max:g}]")
         self.nfluid_initial = int(config.particles.nfluid or fluid.sum())
+        #: boundary particles (their count never changes: an excluded one stops the run); the pair-once pass runs
+        #: one thread per row after them
+        self.nbound = int(n - fluid.sum())
         capacity = n + sum(int(getattr(z, "extra_capacity", 0)) for z in self.zones)
 
         dmin, dmax = resolve_domain(config, initial.pos)
@@ -437,10 +440,11 @@ class Simulation:
             # straight into the dt reduction
             L.call(st.acerho.zero_)
             L.call(st.viscdt.zero_)
-            L.launch(self.force_kernel, st.n, [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl,
-                                               st.velrho, self.force_params, self.kernel_params, self.visco_params,
-                                               self.ddt_params, st.acerho, st.viscdt, st.code, self.timestep.red,
-                                               self.wall_cells])
+            # one thread per row after the walls (they compute nothing): at dp 0.006 39 % fewer blocks
+            L.launch(self.force_kernel, max(st.n - self.nbound, 1),
+                     [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl, st.velrho, self.force_params,
+                      self.kernel_params, self.visco_params, self.ddt_params, st.acerho, st.viscdt, st.code,
+                      self.timestep.red, self.wall_cells])
             two_d = self.config.constants.dim == 2
             if self.pairs_once_cancel or two_d:  # else nothing is left to finish (the DDT sums are all in acerho)
                 L.launch(finish_pairs_once, st.n, [self.ctl_i, self.ddt_params, int(self.pairs_once_cancel),
