@@ -73,6 +73,10 @@ class ForceTuning:
         pairs: ``"all"``: every particle sums all its neighbours (gather, no atomics); ``"once"``: each pair is
             computed once and the partner's share added by atomics (``solver.passes_once``; options it does not
             support use the gather pass).
+        once_rows: with ``pairs="once"``, the stencil rows (y, z cell offsets) whose fluid pairs are computed once;
+            the others are summed from both sides as in the gather pass, without atomics. ``"all"``: every row;
+            ``"z"``: the rows of the other z planes (~64 % of the pairs at 2h = 2 cells); ``"outer"``: the rows with
+            |oy| + |oz| >= 2 (~50 %). Trades the atomics' L2 traffic against the pair terms computed twice.
         search_div: cells per 2h of the neighbour-search grid: 2 (cells of h), 1 (cells of 2h) or 0 (as CellMode).
             The neighbour set is the same; only the candidates visited change. CellMode keeps its own meaning
             (MovLimit = 0.9 Scell). A periodic axis too short for cells of h falls back to cells of 2h.
@@ -87,6 +91,7 @@ class ForceTuning:
     cull: bool = True
     grid: str = "case"
     pairs: str = "all"
+    once_rows: str = "all"
 
     def __post_init__(self) -> None:
         if self.loop not in ("cells", "rows"):
@@ -97,6 +102,8 @@ class ForceTuning:
             raise ValueError(f"force tuning grid {self.grid!r}: expected 'case' or 'domain'")
         if self.pairs not in ("all", "once"):
             raise ValueError(f"force tuning pairs {self.pairs!r}: expected 'all' or 'once'")
+        if self.once_rows not in ("all", "z", "outer"):
+            raise ValueError(f"force tuning once_rows {self.once_rows!r}: expected 'all', 'z' or 'outer'")
 
     @classmethod
     def parse(cls, text: str, base: "ForceTuning | None" = None) -> "ForceTuning":
@@ -105,7 +112,7 @@ class ForceTuning:
         kw: dict[str, object] = dict(dataclasses.asdict(base)) if base is not None else {}
         for item in filter(None, (t.strip() for t in text.split(","))):
             key, _, val = item.partition("=")
-            if key in ("loop", "grid", "pairs"):
+            if key in ("loop", "grid", "pairs", "once_rows"):
                 kw[key] = val
             elif key in ("fast_math", "cull"):
                 kw[key] = val.lower() in ("1", "true", "yes", "on")
@@ -113,7 +120,7 @@ class ForceTuning:
                 kw[key] = int(val)
             else:
                 raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div, cull, "
-                                 "grid or pairs")
+                                 "grid, pairs or once_rows")
         return cls(**kw)
 
 

@@ -18,6 +18,10 @@ Where the arrays go (no bytes beyond the gather pass's, but one bit per cell):
 - The flag "a has a wall neighbour" (DBC with Molteni or Fourtakas) is bit 7 of ``code``, which the finishing kernel
   clears again.
 
+With ``ForceTuning.once_rows`` other than ``"all"`` only the fluid pairs of some stencil rows are computed once
+(:func:`once_row_mask`); a row outside the set, and its mirror, is summed from both sides as in the gather pass, without
+atomics: fewer reductions for more pair terms.
+
 Supported: artificial viscosity, no SPS, no shifting, a kernel without tensile correction (Wendland), DBC, the row
 loop, no periodic axis (:func:`pairs_once_unsupported` says why not otherwise).
 """
@@ -133,6 +137,20 @@ def pairs_once_unsupported(smooth, visc, ddt, shift, boundary, tuning: ForceTuni
 _PASSES: dict[tuple, object] = {}
 
 
+def once_row_mask(once_rows: str, dim: int, sdiv: int) -> int:
+    """Bit u set for every stencil row u (:func:`solver.neighbours.row_offset`'s order) whose fluid pairs the pass
+    computes once (``ForceTuning.once_rows``); symmetric: row u and its mirror (-oy, -oz), row nrows - 1 - u, are
+    both in the set or both out, so a pair is computed once from one side or by both for itself."""
+    w = 2 * sdiv + 1
+    nrows = w * w if dim == 3 else w
+    mask = 0
+    for u in range(nrows):
+        oy, oz = (u % w - sdiv, u // w - sdiv) if dim == 3 else (0, u - sdiv)
+        take = {"all": True, "z": oz != 0, "outer": abs(oy) + abs(oz) >= 2}[once_rows]
+        mask |= int(take) << u
+    return mask
+
+
 def once_launch_blocks(tuning: ForceTuning) -> int:
     """The blocks of 256 threads per SM the pass is compiled for: ``tuning.min_blocks``, or with -1 (default) 5 (48
     registers): at 6 (40 registers) its neighbour loops spill (SASS, ``benchmarks/force_pass_ptx.py --sass``)."""
@@ -143,7 +161,7 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
     """Return the pair-once interaction kernel for the option classes (see the module docstring for which).
 
     Kernel arguments: ``grid, begin, pos, ctl_i, posl, velrho, fp, kp, vp, dp, acerho, dsum, code, red,
-    wall_cells``; launch it over n threads, thread t taking particle npb + t (walls compute nothing).
+    wall_cells``; launch it over at least n - npb threads, thread t taking particle npb + t (walls compute nothing).
     """
     key = ("once", smooth.name, visc.name, ddt.name, boundary.name, int(dim), int(cell_div), tuning)
     if key in _PASSES:
@@ -166,6 +184,7 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
     ddt_fn = ddt.pair
     w = 2 * sdiv + 1
     center = (w * w - 1) // 2 if dim == 3 else sdiv  # the row (oy, oz) = (0, 0) in row_offset's order
+    once_mask = once_row_mask(tuning.once_rows, dim, sdiv)
 
     @wp.kernel(**kernel_options)
     def compute_forces_once(grid: Grid, begin: wp.array(dtype=wp.int32), pos: wp.array(dtype=wp.vec3d),
@@ -190,13 +209,15 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
         mfa = fp.massf * orhoa  # V_a, for b's continuity and DDT summands
         for u in range(grid.nrows):
             win = stencil_window(grid, u, 1, wp.static(cull_i), pl, fp.ks2, wp.static(sdiv), 0)
+            once_u = ((wp.static(once_mask) >> u) & 1) != 0
             for side in range(2):
                 wall = side == 1
-                if not wall and u < wp.static(center):
+                if not wall and once_u and u < wp.static(center):
                     continue  # the rows behind: their particles take the pair
+                scatter = (not wall) and once_u  # b's share goes to b (else b sums the pair itself)
                 space, massb, viscof = key_space(side, grid, fp, vp)
                 vscale = wp.static(visc_scale_fn)(massb, viscof, vp)
-                ahead = (not wall) and u == wp.static(center)
+                ahead = scatter and u == wp.static(center)
                 wu = win
                 if ahead:
                     wu = UnitWindow(win[0], win[1], 0, win[3], win[4])  # a's own cell on: the keys ahead of a
@@ -211,7 +232,7 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
                     pu = cursor_frame(grid, cur, pl, pu)
                     near_cell = int(0)  # the partners' cell has a wall in reach: their DDT may be cancelled
                     if wp.static(ddt_wall_cancel):
-                        if not wall:
+                        if scatter:
                             k = rowk + cur[6]
                             near_cell = int((wall_cells[k >> 5] >> wp.uint32(k & 31)) & wp.uint32(1))
                     for j in range(cur[0], cur[1]):
@@ -240,6 +261,8 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
                         if not wall:
                             if wp.static(ddt_on):
                                 ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, vfac, rhoa, rhob, dp)
+                        if scatter:
+                            if wp.static(ddt_on):
                                 ddtb = wp.static(ddt_fn)(-dx[2], r2, ore2, mfa * fac, rhob, rhoa, dp)
                                 if near_cell != 0:
                                     scatter_f32(dsum, j, ddtb)  # kept apart: b's walls may cancel it
