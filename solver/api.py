@@ -385,8 +385,11 @@ def _loop(req, cfg, sim, writer, runlog, progress, blocks, info, head, restart_s
     runlog(f'OutputDataDir="{dirdata}"')
     runlog(f"Device: {device} ({device_name(device)})")
     t = sim.tuning
+    once = ""
+    if sim.pairs_once:
+        once = ", each pair once" + ("" if t.once_rows == "all" else f" in the rows '{t.once_rows}'")
     runlog(f"Force pass: {t.loop} loop, search cells of {'2h' if sim.cells.cell_div == 1 else 'h'}"
-           f"{', culled' if t.cull else ''}{', each pair once' if sim.pairs_once else ''}; CUDA fast math {'on' if t.fast_math else 'off'}, launch bounds "
+           f"{', culled' if t.cull else ''}{once}; CUDA fast math {'on' if t.fast_math else 'off'}, launch bounds "
            + (f"(256, {sim.force_blocks})" if sim.force_blocks else "none") + " (WARPSPH_FORCE_TUNING, docs/SOLVER.md)")
     c = sim.cells
     runlog(f"Search cells: {' x '.join(str(v) for v in c.ncells)} = {c.nct:,} over "
