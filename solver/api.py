@@ -385,12 +385,17 @@ def _loop(req, cfg, sim, writer, runlog, progress, blocks, info, head, restart_s
     runlog(f'OutputDataDir="{dirdata}"')
     runlog(f"Device: {device} ({device_name(device)})")
     t = sim.tuning
-    once = ""
+    once, nblocks = "", sim.gather_blocks
     if sim.pairs_once:
         once = ", each pair once" + ("" if t.once_rows == "all" else f" in the rows '{t.once_rows}'")
+        nblocks = sim.once_blocks
+        if sim.chooser is not None:
+            once += f" or from both sides, the faster by timing every {sim.chooser.probe_every:,} steps"
+    bounds = (f"(256, {nblocks})" if nblocks else "none") + (
+        f" / (256, {sim.gather_blocks})" if sim.chooser is not None else "")
     runlog(f"Force pass: {t.loop} loop, search cells of {'2h' if sim.cells.cell_div == 1 else 'h'}"
            f"{', culled' if t.cull else ''}{once}; CUDA fast math {'on' if t.fast_math else 'off'}, launch bounds "
-           + (f"(256, {sim.force_blocks})" if sim.force_blocks else "none") + " (WARPSPH_FORCE_TUNING, docs/SOLVER.md)")
+           + bounds + " (WARPSPH_FORCE_TUNING, docs/SOLVER.md)")
     c = sim.cells
     runlog(f"Search cells: {' x '.join(str(v) for v in c.ncells)} = {c.nct:,} over "
            f"{'the case particles' if t.grid == 'case' else 'the domain'} "
@@ -450,6 +455,8 @@ def _loop(req, cfg, sim, writer, runlog, progress, blocks, info, head, restart_s
     runlog(f"Total Runtime: {time.perf_counter() - t_wall0:.6f} sec.")
     runlog(f"Simulation Runtime: {t_sim:.6f} sec. ({format_duration(t_sim)})")
     runlog(f"Steps: {steps_done:,}" + (f"   Time per step: {ms:.4f} ms" if ms else ""))
+    if getattr(sim, "chooser", None) is not None:
+        runlog(sim.chooser.summary())
     runlog(f"Physical time: {ctx.last_time:.6f} sec.")
     mem = _mem_gpu(device)
     row = out.RunSummaryRow(

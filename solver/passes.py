@@ -72,7 +72,8 @@ class ForceTuning:
             pairs either way (solver.neighbours.CellGrid).
         pairs: ``"all"``: every particle sums all its neighbours (gather, no atomics); ``"once"``: each pair is
             computed once and the partner's share added by atomics (``solver.passes_once``; options it does not
-            support use the gather pass).
+            support use the gather pass); ``"auto"``: both, the faster one by timing them in the run every few
+            thousand steps (``solver.pass_choice``; which is faster depends on the card and the flow).
         once_rows: with ``pairs="once"``, the stencil rows (y, z cell offsets) whose fluid pairs are computed once;
             the others are summed from both sides as in the gather pass, without atomics. ``"all"``: every row;
             ``"z"``: the rows of the other z planes (~64 % of the pairs at 2h = 2 cells); ``"outer"``: the rows with
@@ -100,8 +101,8 @@ class ForceTuning:
             raise ValueError(f"force tuning search_div {self.search_div}: expected 0, 1 or 2")
         if self.grid not in ("case", "domain"):
             raise ValueError(f"force tuning grid {self.grid!r}: expected 'case' or 'domain'")
-        if self.pairs not in ("all", "once"):
-            raise ValueError(f"force tuning pairs {self.pairs!r}: expected 'all' or 'once'")
+        if self.pairs not in ("all", "once", "auto"):
+            raise ValueError(f"force tuning pairs {self.pairs!r}: expected 'all', 'once' or 'auto'")
         if self.once_rows not in ("all", "z", "outer"):
             raise ValueError(f"force tuning once_rows {self.once_rows!r}: expected 'all', 'z' or 'outer'")
 

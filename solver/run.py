@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -38,6 +39,7 @@ from .passes import (
     prepare_interaction,
     shifting_displacement,
 )
+from .pass_choice import ONCE, PassChooser
 from .passes_once import (
     finish_pairs_once,
     mark_wall_cells,
@@ -214,7 +216,8 @@ class Simulation:
     Reachable from hooks (inlet/outlet zones, tests): ``config``, ``device``, ``state`` (:class:`ParticleState`),
     ``cells`` (:class:`CellGrid`), ``neighbours`` (:class:`CellSort`, with ``begin``), ``ctl_i``/``ctl_f`` (device
     control block, indices in :mod:`solver.state`), ``dt_array`` (1-element float64 device view of the current dt),
-    ``force_kernel`` and the parameter structs ``force_params``, ``kernel_params``, ``visco_params``, ``ddt_params``,
+    ``gather_kernel`` / ``once_kernel`` (the passes built; ``once_now``: the one the next step runs; ``chooser``
+    with ForceTuning.pairs "auto") and the parameter structs ``force_params``, ``kernel_params``, ``visco_params``, ``ddt_params``,
     ``shift_params``, ``eos_params``, ``integrator``, ``timestep``.
 
     Zones: objects with optional ``extra_capacity`` (int, particles they may add), ``setup(sim)`` (after allocation,
@@ -316,26 +319,34 @@ class Simulation:
         self.eos_params = Tait.Params()
         Tait.fill(self.eos_params, c.b, c.rho0, c.gamma)
 
-        #: each pair computed once (ForceTuning.pairs "once", where the options allow it: solver.passes_once)
+        #: the pair-once pass is built (ForceTuning.pairs "once" or "auto", where the options allow it:
+        #: solver.passes_once); ``once_now``: the next step runs it
         self.pairs_once = False
-        if self.tuning.pairs == "once":
+        if self.tuning.pairs in ("once", "auto"):
             why = pairs_once_unsupported(config.smoothing, config.viscosity, config.ddt, shifting,
                                          config.boundary_option, self.tuning, self.cells.periodic)
             self.pairs_once = why is None
             if why is not None:
-                log.info("force tuning pairs=once does not support %s: every particle sums its neighbours", why)
+                log.info("force tuning pairs=%s does not support %s: every particle sums its neighbours",
+                         self.tuning.pairs, why)
         #: the pair-once pass's DDT is cancelled by wall neighbours (DBC with Molteni or Fourtakas)
         self.pairs_once_cancel = self.pairs_once and config.ddt.enabled and config.ddt.wall_rule(
             config.boundary_option.wall_kind) == "cancel"
+        #: with "auto" both passes, the faster by timing (solver.pass_choice); else None
+        self.chooser: PassChooser | None = None
+        self.once_kernel = self.gather_kernel = None
         if self.pairs_once:
-            self.force_kernel = pairs_once_pass(config.smoothing, config.viscosity, config.ddt,
-                                                config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
-        else:
-            self.force_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, shifting,
-                                           config.boundary_option, c.dim, self.cells.cell_div, self.tuning,
-                                           self.cells.periodic)
-        self.force_blocks = (once_launch_blocks(self.tuning) if self.pairs_once
-                             else launch_blocks(self.tuning, config.viscosity, shifting))
+            self.once_kernel = pairs_once_pass(config.smoothing, config.viscosity, config.ddt,
+                                               config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
+            if self.tuning.pairs == "auto":
+                self.chooser = PassChooser()
+        if self.once_kernel is None or self.chooser is not None:
+            self.gather_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, shifting,
+                                            config.boundary_option, c.dim, self.cells.cell_div, self.tuning,
+                                            self.cells.periodic)
+        self.once_now = self.pairs_once and self.chooser is None
+        self.once_blocks = once_launch_blocks(self.tuning) if self.pairs_once else 0
+        self.gather_blocks = launch_blocks(self.tuning, config.viscosity, shifting)
         self.use_shift = int(shifting.enabled)
         dummy4 = wp.zeros(1, dtype=wp.vec4, device=self.device)
         self._no_box = wp.zeros(1, dtype=wp.vec3d, device=self.device)
@@ -344,8 +355,11 @@ class Simulation:
         self._tau = st.tau if st.has("tau") else dummy6
         self._tau_new = st.tau_new if st.has("tau_new") else dummy6
         self.launcher = Launcher(self.device)
-        self._recorded: _Record | None = None
+        #: the recorded step of each pass (keyed by once_now), and the sort's
+        self._step_records: dict[bool, _Record] = {}
         self._sort_record: _Record | None = None
+        #: CUDA graphs captured so far (a batch that captured one is not timed by the chooser)
+        self.captures = 0
         #: capture the recorded step (and a zone's re-sort) into CUDA graphs (CUDA only)
         self.use_graph = True
         #: replays of a record before it is captured: 0 without zones; with zones 1, since their particle count may
@@ -388,8 +402,8 @@ class Simulation:
     # --- building blocks (launch only, no synchronisation) -----------------------------------------------------
     def kernels(self) -> list:
         """Every kernel the run launches."""
-        ks = [self.force_kernel, prepare_interaction, shifting_displacement, hand_over_tau, diagnostics.mark_dead,
-              finish_pairs_once]
+        ks = [k for k in (self.gather_kernel, self.once_kernel) if k is not None]
+        ks += [prepare_interaction, shifting_displacement, hand_over_tau, diagnostics.mark_dead, finish_pairs_once]
         return ks + self.neighbours.kernels() + self.timestep.kernels() + self.integrator.kernels()
 
     def _load_modules(self) -> None:
@@ -435,13 +449,13 @@ class Simulation:
         if st.n == 0:
             return
         L = self.launcher
-        if self.pairs_once:
+        if self.once_now:
             # the pass adds into the accumulators (atomics), so they start at zero; its viscous dt maximum goes
             # straight into the dt reduction
             L.call(st.acerho.zero_)
             L.call(st.viscdt.zero_)
             # one thread per row after the walls (they compute nothing): at dp 0.006 39 % fewer blocks
-            L.launch(self.force_kernel, max(st.n - self.nbound, 1),
+            L.launch(self.once_kernel, max(st.n - self.nbound, 1),
                      [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl, st.velrho, self.force_params,
                       self.kernel_params, self.visco_params, self.ddt_params, st.acerho, st.viscdt, st.code,
                       self.timestep.red, self.wall_cells])
@@ -450,7 +464,7 @@ class Simulation:
                 L.launch(finish_pairs_once, st.n, [self.ctl_i, self.ddt_params, int(self.pairs_once_cancel),
                                                    int(two_d), st.acerho, st.viscdt, st.code])
             return
-        L.launch(self.force_kernel, st.n, [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl,
+        L.launch(self.gather_kernel, st.n, [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl,
                                            st.velrho, self._tau, self.force_params, self.kernel_params,
                                            self.visco_params, self.ddt_params, st.acerho, st.viscdt, self._tau_new,
                                            self.shift_array])
@@ -472,6 +486,7 @@ class Simulation:
         if (graph and rec.graph is None and rec.uses >= self.graph_after and self.use_graph
                 and self.device.is_cuda):
             rec.graph = self._capture(rec.ops)
+            self.captures += 1
         rec.uses += 1
         if rec.graph is not None:
             wp.capture_launch(rec.graph)
@@ -491,7 +506,7 @@ class Simulation:
 
     def invalidate(self) -> None:
         """Drop the recorded step: call after changing a parameter struct or reallocating an array."""
-        self._recorded = None
+        self._step_records.clear()
         self._sort_record = None
 
     def _launch_step(self) -> None:
@@ -499,9 +514,10 @@ class Simulation:
         for z in self._hooks_before:
             z.before_step(self, self.dt_array)
         key = (self.state.n, self.neighbours.held)
-        if self._recorded is None or self._recorded.key != key:
-            self._recorded = _Record(key, self.launcher.record(self.integrator.step))
-        self._run_record(self._recorded)
+        rec = self._step_records.get(self.once_now)
+        if rec is None or rec.key != key:
+            rec = self._step_records[self.once_now] = _Record(key, self.launcher.record(self.integrator.step))
+        self._run_record(rec)
         for z in self._hooks_after:
             z.after_step(self, self.dt_array)
 
@@ -614,9 +630,18 @@ class Simulation:
             while True:
                 dt = max(float(cf[CF_DT]), 1e-30)
                 batch = int(min(MAX_BATCH, max(1, math.ceil((min(nxt, tmax) - cf[CF_T]) / dt))))
+                if self.chooser is not None:
+                    mode, cap = self.chooser.mode()
+                    self.once_now = mode == ONCE
+                    batch = min(batch, cap or batch)
+                    step0, captures0, t0 = int(ci[CI_NSTEP]), self.captures, time.perf_counter()
                 for _ in range(batch):
                     self._launch_step()
                 ci, cf = self._read_ctl()
+                if self.chooser is not None:  # the read synchronised: the batch's wall time
+                    self.chooser.report(mode, int(ci[CI_NSTEP]) - step0, time.perf_counter() - t0,
+                                        complete=not ci[CI_FROZEN] and self.captures == captures0,
+                                        step=int(ci[CI_NSTEP]))
                 self._check_flags(ci, cf)
                 if on_progress is not None:
                     on_progress(float(cf[CF_T]), int(ci[CI_NSTEP]))

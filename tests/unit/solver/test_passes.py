@@ -198,7 +198,7 @@ def test_pairs_once_agrees_with_the_gather_pass(device, dim):
                 marks = _fluid_cell_marks(sim)
                 assert marks.any() and not marks.all()
             order = np.argsort(sim.state.download("idp"))
-            vdt = (float(sim.timestep.red.numpy()[2]) if sim.pairs_once
+            vdt = (float(sim.timestep.red.numpy()[2]) if sim.once_now
                    else float(sim.state.download("viscdt").max()))
             code = sim.state.download("code")
             out[pairs, rows, ddt] = sim.state.download("acerho")[order].astype(np.float64), vdt, code[order]

@@ -22,7 +22,7 @@ def _expected(sim) -> float:
     velmax = np.sqrt((vr[fluid, :3] ** 2).sum(1).max())
     dt1 = math.sqrt(c.h / acemax) if acemax > 0 else math.inf
     # the pair-once pass puts the viscous term's maximum straight into the dt reduction (solver.passes_once)
-    vdmax = float(sim.timestep.red.numpy()[2]) if sim.pairs_once else vd.max()
+    vdmax = float(sim.timestep.red.numpy()[2]) if sim.once_now else vd.max()
     dt2 = c.h / (max(c.cs0, 10 * velmax) + c.h * max(0.0, vdmax))
     return c.cflnumber * min(dt1, dt2)
 

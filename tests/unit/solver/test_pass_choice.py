@@ -1,0 +1,77 @@
+"""ForceTuning.pairs "auto": the chooser's probes (solver.pass_choice) and a run that switches between the passes."""
+
+from __future__ import annotations
+
+import numpy as np
+from solver_cases import tank_case
+
+from solver.pass_choice import GATHER, ONCE, PassChooser
+from solver.passes import ForceTuning
+from solver.run import Simulation
+
+
+def _drive(ch: PassChooser, ms: dict[str, float], steps: int, batch: int = 8, step: int = 0) -> int:
+    """Feed the chooser ``steps`` steps in batches, each mode taking ``ms`` per step; returns the step count."""
+    done = 0
+    while done < steps:
+        mode, cap = ch.mode()
+        n = min(batch, cap or batch)
+        done += n
+        ch.report(mode, n, n * ms[mode] / 1000.0, complete=True, step=step + done)
+    return step + done
+
+
+def test_chooser_probes_both_passes_and_keeps_the_faster():
+    """The first probe times both modes (the first batch of each untimed) and keeps the faster one, by more than the
+    margin; the next probe comes after probe_every steps and switches back when the flow changes; a tie keeps the
+    current mode."""
+    ch = PassChooser(probe_every=100, probe_steps=16, probe_batch=4, margin=0.02)
+    assert ch.mode() == (ONCE, 4)  # the other mode first
+    step = _drive(ch, {GATHER: 5.0, ONCE: 4.0}, 48)
+    assert ch.current == ONCE and len(ch.probes) == 1
+    assert ch.probes[0].ms == {GATHER: 5.0, ONCE: 4.0}
+    assert ch.mode() == (ONCE, None)  # no probe until probe_every steps have run
+    step = _drive(ch, {GATHER: 5.0, ONCE: 4.0}, 96, step=step)
+    assert len(ch.probes) == 1
+    step = _drive(ch, {GATHER: 3.0, ONCE: 4.0}, 8 + 48, step=step)  # the flow changed: gather now faster
+    assert len(ch.probes) == 2 and ch.current == GATHER
+    step = _drive(ch, {GATHER: 3.0, ONCE: 2.97}, 104 + 48, step=step)  # within the margin: no switch
+    assert len(ch.probes) == 3 and ch.current == GATHER
+    assert ch.steps_in[GATHER] + ch.steps_in[ONCE] == step
+    assert "each pair once in" in ch.summary() and "3 probes" in ch.summary()
+
+
+def test_chooser_ignores_cut_batches():
+    """A batch cut short by an output time (or one that captured a graph) is not timed: a probe of such batches only
+    does not end."""
+    ch = PassChooser(probe_steps=8, probe_batch=4)
+    for _ in range(20):
+        mode, cap = ch.mode()
+        ch.report(mode, cap, 1.0, complete=False, step=0)
+    assert not ch.probes and ch.mode()[1] == 4
+    assert "no probe completed" in ch.summary()
+
+
+def test_auto_run_switches_passes_and_matches_the_gather_pass(device):
+    """A run with pairs "auto" and a chooser that probes every few steps runs both passes (each step's record is its
+    own), and ends where the gather pass's run ends: positions within 1e-6 of the tank's size after 60 steps
+    (float32 sums in another order; the still tank does not amplify them), the same step count."""
+    params = {"DensityDT": "1", "TimeOut": "0.002", "TimeMax": "0.012"}
+    runs = {}
+    for pairs in ("all", "auto"):
+        cfg, ini = tank_case(dim=2, nx=12, nz=8, params=params)
+        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(pairs=pairs))
+        if pairs == "auto":
+            assert sim.chooser is not None and sim.gather_kernel is not None and sim.once_kernel is not None
+            sim.chooser = PassChooser(probe_every=6, probe_steps=2, probe_batch=1, margin=0.0)
+        parts = []
+        sim.run(parts.append)
+        runs[pairs] = sim, parts[-1]
+    sim, last = runs["auto"]
+    ref = runs["all"][1]
+    assert sim.chooser.steps_in[GATHER] > 0 and sim.chooser.steps_in[ONCE] > 0 and sim.chooser.probes
+    assert set(sim._step_records) == {False, True}
+    assert last.step == ref.step > 40
+    order, order_ref = np.argsort(last.idp), np.argsort(ref.idp)
+    assert np.abs(last.pos[order] - ref.pos[order_ref]).max() < 1e-6 * 0.3
+    assert np.abs(last.rhop[order] - ref.rhop[order_ref]).max() < 1e-3
