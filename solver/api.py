@@ -390,7 +390,8 @@ def _loop(req, cfg, sim, writer, runlog, progress, blocks, info, head, restart_s
         once = ", each pair once" + ("" if t.once_rows == "all" else f" in the rows '{t.once_rows}'")
         nblocks = sim.once_blocks
         if sim.chooser is not None:
-            once += f" or from both sides, the faster by timing every {sim.chooser.probe_every:,} steps"
+            once = (f", the fastest of the passes {' / '.join(sim.chooser.modes)} by timing every "
+                    f"{sim.chooser.probe_every:,} steps")
     bounds = (f"(256, {nblocks})" if nblocks else "none") + (
         f" / (256, {sim.gather_blocks})" if sim.chooser is not None else "")
     runlog(f"Force pass: {t.loop} loop, search cells of {'2h' if sim.cells.cell_div == 1 else 'h'}"

@@ -9,6 +9,7 @@ multiple of TimeOut strictly greater than t.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -39,7 +40,7 @@ from .passes import (
     prepare_interaction,
     shifting_displacement,
 )
-from .pass_choice import ONCE, PassChooser
+from .pass_choice import GATHER, ONCE, ONCE_Z, PASS_ORDER, PassChooser
 from .passes_once import (
     finish_pairs_once,
     mark_wall_cells,
@@ -216,8 +217,8 @@ class Simulation:
     Reachable from hooks (inlet/outlet zones, tests): ``config``, ``device``, ``state`` (:class:`ParticleState`),
     ``cells`` (:class:`CellGrid`), ``neighbours`` (:class:`CellSort`, with ``begin``), ``ctl_i``/``ctl_f`` (device
     control block, indices in :mod:`solver.state`), ``dt_array`` (1-element float64 device view of the current dt),
-    ``gather_kernel`` / ``once_kernel`` (the passes built; ``once_now``: the one the next step runs; ``chooser``
-    with ForceTuning.pairs "auto") and the parameter structs ``force_params``, ``kernel_params``, ``visco_params``, ``ddt_params``,
+    ``passes`` (the force passes built, by name; ``pass_now``: the one the next step runs; ``chooser`` with
+    ForceTuning.pairs "auto") and the parameter structs ``force_params``, ``kernel_params``, ``visco_params``, ``ddt_params``,
     ``shift_params``, ``eos_params``, ``integrator``, ``timestep``.
 
     Zones: objects with optional ``extra_capacity`` (int, particles they may add), ``setup(sim)`` (after allocation,
@@ -320,7 +321,7 @@ class Simulation:
         Tait.fill(self.eos_params, c.b, c.rho0, c.gamma)
 
         #: the pair-once pass is built (ForceTuning.pairs "once" or "auto", where the options allow it:
-        #: solver.passes_once); ``once_now``: the next step runs it
+        #: solver.passes_once)
         self.pairs_once = False
         if self.tuning.pairs in ("once", "auto"):
             why = pairs_once_unsupported(config.smoothing, config.viscosity, config.ddt, shifting,
@@ -332,19 +333,27 @@ class Simulation:
         #: the pair-once pass's DDT is cancelled by wall neighbours (DBC with Molteni or Fourtakas)
         self.pairs_once_cancel = self.pairs_once and config.ddt.enabled and config.ddt.wall_rule(
             config.boundary_option.wall_kind) == "cancel"
-        #: with "auto" both passes, the faster by timing (solver.pass_choice); else None
+        #: the force passes built, by name: (kernel, whether it is a pair-once pass). "all" the gather pass, "once"
+        #: the pair-once pass (tuning.once_rows); with "auto" all of them and the split "once_z", the faster by
+        #: timing (solver.pass_choice, ``chooser``)
+        self.passes: dict[str, tuple[Any, bool]] = {}
         self.chooser: PassChooser | None = None
-        self.once_kernel = self.gather_kernel = None
+        auto = self.pairs_once and self.tuning.pairs == "auto"
         if self.pairs_once:
-            self.once_kernel = pairs_once_pass(config.smoothing, config.viscosity, config.ddt,
-                                               config.boundary_option, c.dim, self.cells.cell_div, self.tuning)
-            if self.tuning.pairs == "auto":
-                self.chooser = PassChooser()
-        if self.once_kernel is None or self.chooser is not None:
-            self.gather_kernel = force_pass(config.smoothing, config.viscosity, config.ddt, shifting,
-                                            config.boundary_option, c.dim, self.cells.cell_div, self.tuning,
-                                            self.cells.periodic)
-        self.once_now = self.pairs_once and self.chooser is None
+            def once_pass(rows: str) -> Any:
+                tuning = dataclasses.replace(self.tuning, once_rows=rows)
+                return pairs_once_pass(config.smoothing, config.viscosity, config.ddt, config.boundary_option, c.dim,
+                                       self.cells.cell_div, tuning)
+            self.passes[ONCE] = (once_pass(self.tuning.once_rows), True)
+            if auto and self.tuning.once_rows == "all":
+                self.passes[ONCE_Z] = (once_pass("z"), True)
+        if not self.pairs_once or auto:
+            self.passes[GATHER] = (force_pass(config.smoothing, config.viscosity, config.ddt, shifting,
+                                              config.boundary_option, c.dim, self.cells.cell_div, self.tuning,
+                                              self.cells.periodic), False)
+        if auto:
+            self.chooser = PassChooser(tuple(sorted(self.passes, key=PASS_ORDER.index)))
+        self.pass_now = GATHER if GATHER in self.passes else ONCE
         self.once_blocks = once_launch_blocks(self.tuning) if self.pairs_once else 0
         self.gather_blocks = launch_blocks(self.tuning, config.viscosity, shifting)
         self.use_shift = int(shifting.enabled)
@@ -355,8 +364,8 @@ class Simulation:
         self._tau = st.tau if st.has("tau") else dummy6
         self._tau_new = st.tau_new if st.has("tau_new") else dummy6
         self.launcher = Launcher(self.device)
-        #: the recorded step of each pass (keyed by once_now), and the sort's
-        self._step_records: dict[bool, _Record] = {}
+        #: the recorded step of each pass (by name), and the sort's
+        self._step_records: dict[str, _Record] = {}
         self._sort_record: _Record | None = None
         #: CUDA graphs captured so far (a batch that captured one is not timed by the chooser)
         self.captures = 0
@@ -399,10 +408,16 @@ class Simulation:
                 self.wall_cells = wp.full(nwords, 0xFFFFFFFF, dtype=wp.uint32, device=self.device)
         self._part0_done = False
 
+    @property
+    def once_now(self) -> bool:
+        """Whether the next step's force pass is a pair-once pass (its viscous dt maximum is then in the dt
+        reduction, not in ``viscdt``)."""
+        return self.passes[self.pass_now][1]
+
     # --- building blocks (launch only, no synchronisation) -----------------------------------------------------
     def kernels(self) -> list:
         """Every kernel the run launches."""
-        ks = [k for k in (self.gather_kernel, self.once_kernel) if k is not None]
+        ks = [k for k, _ in self.passes.values()]
         ks += [prepare_interaction, shifting_displacement, hand_over_tau, diagnostics.mark_dead, finish_pairs_once]
         return ks + self.neighbours.kernels() + self.timestep.kernels() + self.integrator.kernels()
 
@@ -449,13 +464,14 @@ class Simulation:
         if st.n == 0:
             return
         L = self.launcher
-        if self.once_now:
+        kernel, once = self.passes[self.pass_now]
+        if once:
             # the pass adds into the accumulators (atomics), so they start at zero; its viscous dt maximum goes
             # straight into the dt reduction
             L.call(st.acerho.zero_)
             L.call(st.viscdt.zero_)
             # one thread per row after the walls (they compute nothing): at dp 0.006 39 % fewer blocks
-            L.launch(self.once_kernel, max(st.n - self.nbound, 1),
+            L.launch(kernel, max(st.n - self.nbound, 1),
                      [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl, st.velrho, self.force_params,
                       self.kernel_params, self.visco_params, self.ddt_params, st.acerho, st.viscdt, st.code,
                       self.timestep.red, self.wall_cells])
@@ -464,10 +480,9 @@ class Simulation:
                 L.launch(finish_pairs_once, st.n, [self.ctl_i, self.ddt_params, int(self.pairs_once_cancel),
                                                    int(two_d), st.acerho, st.viscdt, st.code])
             return
-        L.launch(self.gather_kernel, st.n, [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl,
-                                           st.velrho, self._tau, self.force_params, self.kernel_params,
-                                           self.visco_params, self.ddt_params, st.acerho, st.viscdt, self._tau_new,
-                                           self.shift_array])
+        L.launch(kernel, st.n, [self.cells.grid, self.neighbours.begin, st.pos, self.ctl_i, st.posl, st.velrho,
+                                self._tau, self.force_params, self.kernel_params, self.visco_params, self.ddt_params,
+                                st.acerho, st.viscdt, self._tau_new, self.shift_array])
         if st.has("tau"):
             L.launch(hand_over_tau, st.n, [self.ctl_i, self._tau_new, self._tau])
 
@@ -514,9 +529,9 @@ class Simulation:
         for z in self._hooks_before:
             z.before_step(self, self.dt_array)
         key = (self.state.n, self.neighbours.held)
-        rec = self._step_records.get(self.once_now)
+        rec = self._step_records.get(self.pass_now)
         if rec is None or rec.key != key:
-            rec = self._step_records[self.once_now] = _Record(key, self.launcher.record(self.integrator.step))
+            rec = self._step_records[self.pass_now] = _Record(key, self.launcher.record(self.integrator.step))
         self._run_record(rec)
         for z in self._hooks_after:
             z.after_step(self, self.dt_array)
@@ -632,7 +647,7 @@ class Simulation:
                 batch = int(min(MAX_BATCH, max(1, math.ceil((min(nxt, tmax) - cf[CF_T]) / dt))))
                 if self.chooser is not None:
                     mode, cap = self.chooser.mode()
-                    self.once_now = mode == ONCE
+                    self.pass_now = mode
                     batch = min(batch, cap or batch)
                     step0, captures0, t0 = int(ci[CI_NSTEP]), self.captures, time.perf_counter()
                 for _ in range(batch):

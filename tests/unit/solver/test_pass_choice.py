@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from solver_cases import tank_case
 
-from solver.pass_choice import GATHER, ONCE, PassChooser
+
+from solver.pass_choice import GATHER, ONCE, ONCE_Z, PassChooser
 from solver.passes import ForceTuning
 from solver.run import Simulation
 
@@ -21,30 +23,33 @@ def _drive(ch: PassChooser, ms: dict[str, float], steps: int, batch: int = 8, st
     return step + done
 
 
-def test_chooser_probes_both_passes_and_keeps_the_faster():
-    """The first probe times both modes (the first batch of each untimed) and keeps the faster one, by more than the
-    margin; the next probe comes after probe_every steps and switches back when the flow changes; a tie keeps the
-    current mode."""
-    ch = PassChooser(probe_every=100, probe_steps=16, probe_batch=4, margin=0.02)
-    assert ch.mode() == (ONCE, 4)  # the other mode first
-    step = _drive(ch, {GATHER: 5.0, ONCE: 4.0}, 48)
-    assert ch.current == ONCE and len(ch.probes) == 1
-    assert ch.probes[0].ms == {GATHER: 5.0, ONCE: 4.0}
-    assert ch.mode() == (ONCE, None)  # no probe until probe_every steps have run
-    step = _drive(ch, {GATHER: 5.0, ONCE: 4.0}, 96, step=step)
+def test_chooser_probes_every_pass_and_keeps_the_fastest():
+    """The first probe times every mode (the first batch of each untimed) and keeps the fastest, if it beats the
+    current one by more than the margin; the next probe comes after probe_every steps and switches again when the
+    flow changes; a tie keeps the current mode."""
+    ch = PassChooser((GATHER, ONCE, ONCE_Z), probe_every=100, probe_steps=16, probe_batch=4, margin=0.02)
+    assert ch.current == GATHER and ch.mode() == (GATHER, 4)
+    ms = {GATHER: 5.0, ONCE: 4.5, ONCE_Z: 4.0}
+    step = _drive(ch, ms, 3 * 20 + 4)
+    assert ch.current == ONCE_Z and len(ch.probes) == 1
+    assert ch.probes[0].ms == pytest.approx(ms) and ch.probes[0].chosen == ONCE_Z
+    assert ch.mode() == (ONCE_Z, None)  # no probe until probe_every steps have run
+    step = _drive(ch, ms, 96, step=step)
     assert len(ch.probes) == 1
-    step = _drive(ch, {GATHER: 3.0, ONCE: 4.0}, 8 + 48, step=step)  # the flow changed: gather now faster
+    step = _drive(ch, {GATHER: 3.0, ONCE: 4.0, ONCE_Z: 3.5}, 8 + 3 * 16, step=step)  # the flow changed
     assert len(ch.probes) == 2 and ch.current == GATHER
-    step = _drive(ch, {GATHER: 3.0, ONCE: 2.97}, 104 + 48, step=step)  # within the margin: no switch
+    step = _drive(ch, {GATHER: 3.0, ONCE: 2.97, ONCE_Z: 3.5}, 104 + 3 * 16, step=step)  # within the margin
     assert len(ch.probes) == 3 and ch.current == GATHER
-    assert ch.steps_in[GATHER] + ch.steps_in[ONCE] == step
-    assert "each pair once in" in ch.summary() and "3 probes" in ch.summary()
+    assert sum(ch.steps_in.values()) == step
+    assert "3 probes" in ch.summary() and "once_z" in ch.summary()
+    with pytest.raises(ValueError, match="two modes"):
+        PassChooser((GATHER,))
 
 
 def test_chooser_ignores_cut_batches():
     """A batch cut short by an output time (or one that captured a graph) is not timed: a probe of such batches only
     does not end."""
-    ch = PassChooser(probe_steps=8, probe_batch=4)
+    ch = PassChooser((GATHER, ONCE), probe_steps=8, probe_batch=4)
     for _ in range(20):
         mode, cap = ch.mode()
         ch.report(mode, cap, 1.0, complete=False, step=0)
@@ -53,24 +58,25 @@ def test_chooser_ignores_cut_batches():
 
 
 def test_auto_run_switches_passes_and_matches_the_gather_pass(device):
-    """A run with pairs "auto" and a chooser that probes every few steps runs both passes (each step's record is its
-    own), and ends where the gather pass's run ends: positions within 1e-6 of the tank's size after 60 steps
-    (float32 sums in another order; the still tank does not amplify them), the same step count."""
+    """A run with pairs "auto" and a chooser that probes every few steps runs all three passes (gather, each pair
+    once, the split; each with its own recorded step), and ends where the gather pass's run ends: positions within
+    1e-6 of the tank's size after ~60 steps (float32 sums in another order; the still tank does not amplify them),
+    the same step count."""
     params = {"DensityDT": "1", "TimeOut": "0.002", "TimeMax": "0.012"}
     runs = {}
     for pairs in ("all", "auto"):
         cfg, ini = tank_case(dim=2, nx=12, nz=8, params=params)
         sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(pairs=pairs))
         if pairs == "auto":
-            assert sim.chooser is not None and sim.gather_kernel is not None and sim.once_kernel is not None
-            sim.chooser = PassChooser(probe_every=6, probe_steps=2, probe_batch=1, margin=0.0)
+            assert sim.chooser is not None and sim.chooser.modes == (GATHER, ONCE, ONCE_Z) == tuple(sorted(sim.passes))
+            sim.chooser = PassChooser(sim.chooser.modes, probe_every=6, probe_steps=2, probe_batch=1, margin=0.0)
         parts = []
         sim.run(parts.append)
         runs[pairs] = sim, parts[-1]
     sim, last = runs["auto"]
     ref = runs["all"][1]
-    assert sim.chooser.steps_in[GATHER] > 0 and sim.chooser.steps_in[ONCE] > 0 and sim.chooser.probes
-    assert set(sim._step_records) == {False, True}
+    assert min(sim.chooser.steps_in.values()) > 0 and sim.chooser.probes
+    assert set(sim._step_records) == {GATHER, ONCE, ONCE_Z}
     assert last.step == ref.step > 40
     order, order_ref = np.argsort(last.idp), np.argsort(ref.idp)
     assert np.abs(last.pos[order] - ref.pos[order_ref]).max() < 1e-6 * 0.3
