@@ -387,7 +387,8 @@ def _loop(req, cfg, sim, writer, runlog, progress, blocks, info, head, restart_s
     t = sim.tuning
     once, nblocks = "", sim.gather_blocks
     if sim.pairs_once:
-        once = ", each pair once" + ("" if t.once_rows == "all" else f" in the rows '{t.once_rows}'")
+        once = (", each pair once" + ("" if t.once_rows == "all" else f" in the rows '{t.once_rows}'")
+                + (", candidates rotated" if t.rotate else ""))
         nblocks = sim.once_blocks
         if sim.chooser is not None:
             once = (f", the fastest of the passes {' / '.join(sim.chooser.modes)} by timing every "

@@ -78,6 +78,10 @@ class ForceTuning:
             the others are summed from both sides as in the gather pass, without atomics. ``"all"``: every row;
             ``"z"``: the rows of the other z planes (~64 % of the pairs at 2h = 2 cells); ``"outer"``: the rows with
             |oy| + |oz| >= 2 (~50 %). Trades the atomics' L2 traffic against the pair terms computed twice.
+        rotate: with ``pairs="once"``, each thread starts every cell of its candidates at its own place (its index
+            mod 8, wrapping round): the lanes of a warp in one cell then add to different partners at the same time.
+            Without it ~3.7 lanes add to each partner of a warp's reduction (SPHERIC at dp 0.02), all at one L2
+            address. The same pairs in another order.
         search_div: cells per 2h of the neighbour-search grid: 2 (cells of h), 1 (cells of 2h) or 0 (as CellMode).
             The neighbour set is the same; only the candidates visited change. CellMode keeps its own meaning
             (MovLimit = 0.9 Scell). A periodic axis too short for cells of h falls back to cells of 2h.
@@ -93,6 +97,7 @@ class ForceTuning:
     grid: str = "case"
     pairs: str = "all"
     once_rows: str = "all"
+    rotate: bool = False
 
     def __post_init__(self) -> None:
         if self.loop not in ("cells", "rows"):
@@ -115,13 +120,13 @@ class ForceTuning:
             key, _, val = item.partition("=")
             if key in ("loop", "grid", "pairs", "once_rows"):
                 kw[key] = val
-            elif key in ("fast_math", "cull"):
+            elif key in ("fast_math", "cull", "rotate"):
                 kw[key] = val.lower() in ("1", "true", "yes", "on")
             elif key in ("min_blocks", "search_div"):
                 kw[key] = int(val)
             else:
                 raise ValueError(f"force tuning {key!r}: expected loop, fast_math, min_blocks, search_div, cull, "
-                                 "grid, pairs or once_rows")
+                                 "grid, pairs, once_rows or rotate")
         return cls(**kw)
 
 

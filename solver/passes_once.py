@@ -168,6 +168,7 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
         return _PASSES[key]
     sdiv = int(cell_div)
     cull_i = int(tuning.cull)
+    rot_i = int(tuning.rotate)
     kernel_options = {"module": "unique", "enable_backward": False}
     if tuning.fast_math:
         kernel_options["module_options"] = {"fast_math": True}
@@ -235,7 +236,22 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
                         if scatter:
                             k = rowk + cur[6]
                             near_cell = int((wall_cells[k >> 5] >> wp.uint32(k & 31)) & wp.uint32(1))
-                    for j in range(cur[0], cur[1]):
+                    s_rot = int(0)
+                    if wp.static(rot_i):
+                        # each lane starts the cell at its own place (wrapping round): lanes of one cell then add
+                        # to different partners at once, not 3-4 to the same one (L2 reductions to one address)
+                        s_rot = i & 7
+                        nc = cur[1] - cur[0]
+                        if s_rot >= nc:
+                            s_rot = s_rot - nc
+                        if s_rot >= nc:
+                            s_rot = 0
+                    for jt in range(cur[0], cur[1]):
+                        j = jt
+                        if wp.static(rot_i):
+                            j = jt + s_rot
+                            if j >= cur[1]:
+                                j = j - (cur[1] - cur[0])
                         pb, dx, r2 = candidate_offset(posl, j, pu)
                         if not in_support(r2, fp.ks2, wp.static(zero_i)):
                             continue

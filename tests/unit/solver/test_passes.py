@@ -146,10 +146,9 @@ def test_default_tuning_from_the_environment(monkeypatch):
         default_tuning()
 
 
-def _stirred_tank(dim: int, ddt: str, pairs: str, device, params: dict[str, str] | None = None,
-                  once_rows: str = "all"):
+def _stirred_tank(dim: int, ddt: str, pairs: str, device, params: dict[str, str] | None = None, **tuning):
     """A tank whose fluid is jittered, stirred and compressed at random (every pair term non-zero), interacted once
-    with ForceTuning ``pairs`` and ``once_rows``; returns the simulation."""
+    with ForceTuning ``pairs`` (and the other ForceTuning fields in ``tuning``); returns the simulation."""
     from solver_cases import tank_case
 
     from solver.passes import ForceTuning
@@ -163,7 +162,7 @@ def _stirred_tank(dim: int, ddt: str, pairs: str, device, params: dict[str, str]
     ini.pos[nb:] += rng.uniform(-0.3, 0.3, ini.pos[nb:].shape) * cfg.constants.dp * axes
     ini.vel[nb:] = (rng.normal(0.0, 0.3, ini.vel[nb:].shape) * axes).astype(np.float32)
     ini.rhop[nb:] *= (1.0 + rng.uniform(-0.01, 0.01, len(ini.rhop) - nb)).astype(np.float32)
-    sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(pairs=pairs, once_rows=once_rows))
+    sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(pairs=pairs, **tuning))
     sim.interact()
     return sim
 
@@ -181,18 +180,19 @@ def _fluid_cell_marks(sim) -> np.ndarray:
 def test_pairs_once_agrees_with_the_gather_pass(device, dim):
     """Each pair computed once, the partner's share added by atomics (ForceTuning.pairs "once"), gives the gather
     pass's interaction, with every row computed once and with only some (``once_rows`` "z", "outer": the others
-    summed from both sides): acceleration and drho/dt of every particle (walls included: their continuity comes from
+    summed from both sides), and with each thread's candidates in its own order (``rotate``): acceleration and drho/dt of every particle (walls included: their continuity comes from
     the fluid's scatter) within 1e-5 of the largest value (float32 sums in another order, as the loop tests above);
     the DDT part alone (DDT on minus off, Molteni and Fourtakas, whose wall neighbours cancel it, and Fourtakas full,
     whose walls are skipped) within 1e-4 of its largest value (it is ~1 % of drho/dt here, so it carries more of
     the continuity sum's rounding); the viscous dt term's maximum, which the pair-once pass puts straight into the dt
     reduction, within 1e-6; the pass's near-wall flag is cleared from ``code`` again. Some fluid lies in cells with
     a wall in reach and some does not, so both ways of a partner's DDT summand are checked."""
-    variants = [("all", "all"), ("once", "all"), ("once", "z"), ("once", "outer")]
+    variants = [("all", "all", False), ("once", "all", False), ("once", "z", False), ("once", "outer", False),
+                ("once", "all", True)]
     out = {}
-    for pairs, rows in variants:
+    for pairs, rows, rotate in variants:
         for ddt in ("0", "1", "2", "3"):
-            sim = _stirred_tank(dim, ddt, pairs, device, once_rows=rows)
+            sim = _stirred_tank(dim, ddt, pairs, device, once_rows=rows, rotate=rotate)
             assert sim.pairs_once == (pairs == "once")
             if sim.pairs_once:  # both ways of a partner's DDT summand are taken (kept apart, or with its continuity)
                 marks = _fluid_cell_marks(sim)
@@ -201,10 +201,10 @@ def test_pairs_once_agrees_with_the_gather_pass(device, dim):
             vdt = (float(sim.timestep.red.numpy()[2]) if sim.once_now
                    else float(sim.state.download("viscdt").max()))
             code = sim.state.download("code")
-            out[pairs, rows, ddt] = sim.state.download("acerho")[order].astype(np.float64), vdt, code[order]
+            out[pairs, rows, rotate, ddt] = sim.state.download("acerho")[order].astype(np.float64), vdt, code[order]
     for variant in variants[1:]:
         for ddt in ("0", "1", "2", "3"):
-            (ref, vref, cref), (got, vgot, cgot) = out["all", "all", ddt], out[(*variant, ddt)]
+            (ref, vref, cref), (got, vgot, cgot) = out["all", "all", False, ddt], out[(*variant, ddt)]
             assert np.abs(ref[:, 2]).max() > 1.0 and vref > 0
             for k in range(4):
                 err = np.abs(ref[:, k] - got[:, k]).max()
@@ -212,7 +212,7 @@ def test_pairs_once_agrees_with_the_gather_pass(device, dim):
             assert abs(vgot - vref) <= 1e-6 * vref
             assert np.array_equal(cref, cgot)
             if ddt != "0":
-                dref = ref[:, 3] - out["all", "all", "0"][0][:, 3]
+                dref = ref[:, 3] - out["all", "all", False, "0"][0][:, 3]
                 dgot = got[:, 3] - out[(*variant, "0")][0][:, 3]
                 assert np.abs(dref).max() > 0
                 assert np.abs(dref - dgot).max() <= 1e-4 * np.abs(dref).max(), (variant, ddt)
