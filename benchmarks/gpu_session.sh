@@ -3,6 +3,7 @@
 # SPHERIC Test 2 timings, a pump-station run. Expects Warp on PYTHONPATH (../shared/tools/warp-device.sh) and the
 # reference files copied to .devref/ (vectors/, benchmarks/, dualsphysics/). Usage: bash benchmarks/gpu_session.sh STAGE...
 #   tests                 the cuda:0 variants of the solver and inout unit tests, and the gpu tests (cpu/cuda agreement)
+#   tests_quick           the cuda:0 variants of the force-pass and dt tests and the gpu tests only (~50 s)
 #   dambreak              vectors/CaseDambreak (GenCase 5.4 output) to TimeMax on the GPU, dam front per 0.1 s
 #   spheric:DP:N[:MODE[:TUNE]]  SPHERIC Test 2 at dp DP, N timed steps (N = full: the whole 4 s); MODE full|half (cell
 #                         mode), TUNE a ForceTuning (loop=rows,fast_math=1,min_blocks=4); the case is generated once per dp
@@ -74,6 +75,11 @@ for stage in "$@"; do
       WARPSPH_CPU_REFERENCE=$PWD/.devref/cpu_agree timeout ${TESTS_TIMEOUT:-240} python3 -m pytest tests/unit/solver tests/unit/inout tests/gpu -q -m "gpu or not slow" \
         -k "cuda or gpu" -p no:cacheprovider > "$RES/log_tests.txt" 2>&1
       tail -8 "$RES/log_tests.txt" ;;
+    tests_quick)
+      WARPSPH_CPU_REFERENCE=$PWD/.devref/cpu_agree timeout ${TESTS_TIMEOUT:-150} python3 -m pytest tests/unit/solver/test_passes.py \
+        tests/unit/solver/test_timestep.py tests/unit/solver/test_pass_choice.py tests/gpu -q -k "cuda or gpu" \
+        -p no:cacheprovider > "$RES/log_tests_quick.txt" 2>&1
+      tail -4 "$RES/log_tests_quick.txt" ;;
     dambreak)
       rm -rf /tmp/cdb && mkdir -p /tmp/cdb && cp .devref/vectors/CaseDambreak/CaseDambreak.{xml,bi4} /tmp/cdb/
       timeout ${DAMBREAK_TIMEOUT:-200} python3 -m solver.cli -gpu /tmp/cdb/CaseDambreak /tmp/cdb/out > "$RES/log_dambreak.txt" 2>&1
