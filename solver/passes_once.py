@@ -265,11 +265,10 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
                         dot = wp.dot(dvel, dx)
                         arho += vfac * dot
                         vdt = wp.max(vdt, dot * ore2)
-                        # b's continuity summand m_a (v_ba . F r_ba) rho_b / rho_a: the same dot product
-                        arhob = (mfa * fac) * dot * rhob
                         if wall:
                             near_wall = 1
-                            scatter_w(acerho, j, arhob)
+                            # the wall's continuity summand m_a (v_ba . F r_ba) rho_b / rho_a: the same dot product
+                            scatter_w(acerho, j, (mfa * fac) * dot * rhob)
                         pf = (pressa + pb[3]) * (vfac * orhoa)
                         cvisc = wp.static(visc_dx_fn)(ore2, dot, rhoa, rhob, vscale)
                         fa = (cvisc * fac - pf) * dx
@@ -278,6 +277,7 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
                             if wp.static(ddt_on):
                                 ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, vfac, rhoa, rhob, dp)
                         if scatter:
+                            arhob = (mfa * fac) * dot * rhob  # b's continuity summand, as a wall's
                             if wp.static(ddt_on):
                                 ddtb = wp.static(ddt_fn)(-dx[2], r2, ore2, mfa * fac, rhob, rhoa, dp)
                                 if near_cell != 0:
