@@ -246,46 +246,48 @@ def pairs_once_pass(smooth, visc, ddt, boundary, dim: int, cell_div: int = 2, tu
                             s_rot = s_rot - nc
                         if s_rot >= nc:
                             s_rot = 0
-                    for jt in range(cur[0], cur[1]):
-                        j = jt
-                        if wp.static(rot_i):
-                            j = jt + s_rot
-                            if j >= cur[1]:
-                                j = j - (cur[1] - cur[0])
-                        pb, dx, r2 = candidate_offset(posl, j, pu)
-                        if not in_support(r2, fp.ks2, wp.static(zero_i)):
-                            continue
-                        fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
-                        vb4 = load_vec4(velrho, j)
-                        rhob = vb4[3]
-                        dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
-                        orhob = 1.0 / rhob
-                        ore2 = 1.0 / (r2 + fp.eta2)
-                        vfac = (massb * orhob) * fac
-                        dot = wp.dot(dvel, dx)
-                        arho += vfac * dot
-                        vdt = wp.max(vdt, dot * ore2)
-                        if wall:
-                            near_wall = 1
-                            # the wall's continuity summand m_a (v_ba . F r_ba) rho_b / rho_a: the same dot product
-                            scatter_w(acerho, j, (mfa * fac) * dot * rhob)
-                        pf = (pressa + pb[3]) * (vfac * orhoa)
-                        cvisc = wp.static(visc_dx_fn)(ore2, dot, rhoa, rhob, vscale)
-                        fa = (cvisc * fac - pf) * dx
-                        ace = ace + fa
-                        if not wall:
-                            if wp.static(ddt_on):
-                                ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, vfac, rhoa, rhob, dp)
-                        if scatter:
-                            arhob = (mfa * fac) * dot * rhob  # b's continuity summand, as a wall's
-                            if wp.static(ddt_on):
-                                ddtb = wp.static(ddt_fn)(-dx[2], r2, ore2, mfa * fac, rhob, rhoa, dp)
-                                if near_cell != 0:
-                                    scatter_f32(dsum, j, ddtb)  # kept apart: b's walls may cancel it
-                                else:
-                                    arhob += dp.coef * ddtb
-                            # equal masses: b's acceleration is -fa
-                            scatter_vec4(acerho, j, wp.vec4(-fa[0], -fa[1], -fa[2], arhob))
+                    # two ranges when rotated: from the lane's place to the cell's end, then the cell's start
+                    for half in range(1 + int(s_rot > 0)):
+                        lo = cur[0] + s_rot
+                        hi = cur[1]
+                        if half == 1:
+                            lo = cur[0]
+                            hi = cur[0] + s_rot
+                        for j in range(lo, hi):
+                            pb, dx, r2 = candidate_offset(posl, j, pu)
+                            if not in_support(r2, fp.ks2, wp.static(zero_i)):
+                                continue
+                            fac = wp.static(fac_fn)(wp.sqrt(r2), kp)
+                            vb4 = load_vec4(velrho, j)
+                            rhob = vb4[3]
+                            dvel = wp.vec3(va[0] - vb4[0], va[1] - vb4[1], va[2] - vb4[2])
+                            orhob = 1.0 / rhob
+                            ore2 = 1.0 / (r2 + fp.eta2)
+                            vfac = (massb * orhob) * fac
+                            dot = wp.dot(dvel, dx)
+                            arho += vfac * dot
+                            vdt = wp.max(vdt, dot * ore2)
+                            if wall:
+                                near_wall = 1
+                                # the wall's continuity summand m_a (v_ba . F r_ba) rho_b / rho_a: the same dot product
+                                scatter_w(acerho, j, (mfa * fac) * dot * rhob)
+                            pf = (pressa + pb[3]) * (vfac * orhoa)
+                            cvisc = wp.static(visc_dx_fn)(ore2, dot, rhoa, rhob, vscale)
+                            fa = (cvisc * fac - pf) * dx
+                            ace = ace + fa
+                            if not wall:
+                                if wp.static(ddt_on):
+                                    ddt_sum += wp.static(ddt_fn)(dx[2], r2, ore2, vfac, rhoa, rhob, dp)
+                            if scatter:
+                                arhob = (mfa * fac) * dot * rhob  # b's continuity summand, as a wall's
+                                if wp.static(ddt_on):
+                                    ddtb = wp.static(ddt_fn)(-dx[2], r2, ore2, mfa * fac, rhob, rhoa, dp)
+                                    if near_cell != 0:
+                                        scatter_f32(dsum, j, ddtb)  # kept apart: b's walls may cancel it
+                                    else:
+                                        arhob += dp.coef * ddtb
+                                # equal masses: b's acceleration is -fa
+                                scatter_vec4(acerho, j, wp.vec4(-fa[0], -fa[1], -fa[2], arhob))
                     cur = cursor_next(cur)
         arho = arho * rhoa
         if wp.static(ddt_on):
