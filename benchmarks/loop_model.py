@@ -14,9 +14,14 @@ same neighbours, their SIMT efficiency falling from 0.59 to 0.37, and the launch
 still lattice the lanes' neighbours fall at the same inner indices, after the impact they do not
 (docs/PERFORMANCE.md). No GPU needed.
 
+``--reductions`` replays the pair-once pass instead (``solver.passes_once``: the fluid rows ahead, the own row after
+the particle) and counts, per warp reduction instruction (a lockstep step where some lane adds to a partner), the
+lanes that add, the distinct partners, 32-byte sectors and 128-byte lines of ``acerho``, without and with
+``ForceTuning.rotate``: how many lanes add to one address at once.
+
 Usage::
 
-    python3 benchmarks/loop_model.py PART.bi4 [PART.bi4 ...] [--warps 200] [--seed 0]
+    python3 benchmarks/loop_model.py PART.bi4 [PART.bi4 ...] [--warps 200] [--seed 0] [--reductions]
 """
 
 from __future__ import annotations
@@ -75,26 +80,12 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid", slab: bo
     candidates whose x lies within the row's reach (the loop it would take if the sort ordered each cell by x; the
     pairs found are the same).
     """
-    from formats import partdata
-
-    info, part = partdata.read_part(part_file)
-    h = float(info.h)
+    h, pos, fluid, cell, dims, nct, loc, begin, time = _sorted_part(part_file)
     ks2 = (2.0 * h) ** 2 * 1.0002  # the reach as solver.neighbours.row_window widens it
-    # the solver's float64 positions where the PART keeps them (RstPosd), so that the cells are the solver's
-    pos = np.asarray(next((a.data for a in part.extra_arrays if a.name == "RstPosd"), part.pos), np.float64)
-    fluid = part.idp >= info.case_nfixed + info.case_nmoving + info.case_nfloat
-    org = np.asarray(info.map_pos_min, np.float64)
-    cell = np.floor((pos - org) / h).astype(np.int64)
-    dims = cell.max(0) + 1
-    nct = int(np.prod(dims))
-    key = cell[:, 0] + dims[0] * (cell[:, 1] + dims[1] * cell[:, 2]) + np.where(fluid, nct, 0)
-    if np.any(np.diff(key) < 0):
-        raise SystemExit(f"{part_file}: particles not in cell order (not a PART written by this solver)")
     if slab:  # each cell's particles in x order (a stable re-sort: the cells keep their rows)
+        key = np.searchsorted(begin, np.arange(len(pos)), side="right") - 1
         order = np.lexsort((pos[:, 0], key))
-        pos, fluid, cell, key = pos[order], fluid[order], cell[order], key[order]
-    loc = pos - org - cell * h
-    begin = np.searchsorted(key, np.arange(2 * nct + 1))
+        pos, fluid, cell, loc = pos[order], fluid[order], cell[order], loc[order]
     first_fluid = int(np.argmax(fluid))
     mine = np.arange(first_fluid, len(pos)) if kind == "fluid" else np.arange(first_fluid)
     warps = np.unique(mine // 32)
@@ -171,9 +162,96 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid", slab: bo
     rows = 25 if dims[1] > 1 else 5
     res["issue_estimate"] = res["iterations"] * CANDIDATE_COST + res["runs"] * (
         TERMS_COST if kind == "fluid" else WALL_TERMS_COST) + rows * (2 if kind == "fluid" else 1) * ROW_COST
-    res["time"] = float(part.time_step)
+    res["time"] = time
     res["warps"] = len(warps)
     res["warps_total"] = warps_total
+    return res
+
+
+def _sorted_part(part_file: Path) -> tuple:
+    """The PART's solver-order arrays for the replays: (h, positions, fluid mask, cell, cell dims, nct, cell-local
+    positions, begin of every key)."""
+    from formats import partdata
+
+    info, part = partdata.read_part(part_file)
+    h = float(info.h)
+    pos = np.asarray(next((a.data for a in part.extra_arrays if a.name == "RstPosd"), part.pos), np.float64)
+    fluid = part.idp >= info.case_nfixed + info.case_nmoving + info.case_nfloat
+    org = np.asarray(info.map_pos_min, np.float64)
+    cell = np.floor((pos - org) / h).astype(np.int64)
+    dims = cell.max(0) + 1
+    nct = int(np.prod(dims))
+    key = cell[:, 0] + dims[0] * (cell[:, 1] + dims[1] * cell[:, 2]) + np.where(fluid, nct, 0)
+    if np.any(np.diff(key) < 0):
+        raise SystemExit(f"{part_file}: particles not in cell order (not a PART written by this solver)")
+    begin = np.searchsorted(key, np.arange(2 * nct + 1))
+    return h, pos, fluid, cell, dims, nct, pos - org - cell * h, begin, float(part.time_step)
+
+
+def reductions(part_file: Path, nwarps: int, seed: int, rotate: bool = False) -> dict:
+    """Replay the pair-once pass's fluid loop (culled rows ahead of the particle, its own row after it) for
+    ``nwarps`` random fluid warps and count, summed over its reduction instructions (the lockstep steps where some
+    lane adds to a partner): ``lanes`` (the partners' shares added: each fluid pair once), ``partners``, ``sectors``
+    (32 bytes: two ``acerho`` entries) and ``lines`` (128 bytes), and ``instructions``. ``rotate``: each lane starts
+    every cell at its index mod 8 (``ForceTuning.rotate``)."""
+    h, pos, fluid, cell, dims, nct, loc, begin, time = _sorted_part(part_file)
+    ks2 = (2.0 * h) ** 2 * 1.0002
+    first_fluid = int(np.argmax(fluid))
+    warps = np.unique(np.arange(first_fluid, len(pos)) // 32)
+    warps = np.random.default_rng(seed).choice(warps, size=min(nwarps, len(warps)), replace=False)
+    tot = dict.fromkeys(("lanes", "partners", "sectors", "lines", "instructions"), 0)
+    for w in warps:
+        lanes = np.arange(w * 32, min(w * 32 + 32, len(pos)))
+        lanes = lanes[fluid[lanes]]
+        pl, ca = loc[lanes], cell[lanes]
+        for dz in range(-2, 3):
+            for dy in range(-2, 3):
+                if dz < 0 or (dz == 0 and dy < 0):
+                    continue  # the rows behind: their particles take the pair
+                own = dz == 0 and dy == 0
+                g2 = _gap(pl[:, 1], dy, h) ** 2 + _gap(pl[:, 2], dz, h) ** 2
+                rx = np.sqrt(np.maximum(ks2 - g2, 0.0))
+                x0 = np.zeros(len(lanes), np.int64) if own else np.maximum(
+                    np.floor((pl[:, 0] - rx) / h).astype(np.int64), -2)
+                x0 = x0 + ca[:, 0]
+                x1 = np.minimum(np.floor((pl[:, 0] + rx) / h).astype(np.int64), 2) + ca[:, 0]
+                y, z = ca[:, 1] + dy, ca[:, 2] + dz
+                ok = (g2 <= ks2) & (y >= 0) & (y < dims[1]) & (z >= 0) & (z < dims[2])
+                x0, x1 = np.maximum(x0, 0), np.minimum(x1, dims[0] - 1)
+                ok &= x0 <= x1
+                if not ok.any():
+                    continue
+                row = nct + dims[0] * (np.where(ok, y, 0) + dims[1] * np.where(ok, z, 0))
+                cells = np.arange(5)
+                valid = ok[:, None] & (cells[None, :] <= (x1 - x0)[:, None])
+                kc = np.where(valid, (row + x0)[:, None] + cells[None, :], 0)
+                b0, b1 = begin[kc], begin[np.minimum(kc + 1, 2 * nct)]
+                if own:  # the own cell from the particle on
+                    b0[:, 0] = np.where(valid[:, 0], np.maximum(b0[:, 0], lanes + 1), b0[:, 0])
+                n = np.where(valid, np.maximum(b1 - b0, 0), 0)
+                kmax = int(n.max())
+                if kmax == 0:
+                    continue
+                k = np.broadcast_to(np.arange(kmax)[None, None, :], (len(lanes), 5, kmax))
+                if rotate:  # as the kernel: s = i & 7, reduced below the cell's count
+                    s = np.broadcast_to((lanes & 7)[:, None], n.shape)
+                    s = np.where(s >= n, s - n, s)
+                    s = np.where(s >= n, 0, s)[:, :, None]
+                    k = np.where(k + s >= n[:, :, None], k + s - n[:, :, None], k + s)
+                idx = b0[:, :, None] + k
+                inside = np.arange(kmax)[None, None, :] < n[:, :, None]
+                d = pos[np.where(inside, idx, 0)] - pos[lanes][:, None, None, :]
+                hit = inside & (np.einsum("lckx,lckx->lck", d, d) <= (2.0 * h) ** 2)
+                for c in range(5):
+                    for kk in np.flatnonzero(hit[:, c, :].any(0)):
+                        j = idx[hit[:, c, kk], c, kk]
+                        tot["instructions"] += 1
+                        tot["lanes"] += len(j)
+                        tot["partners"] += len(np.unique(j))
+                        tot["sectors"] += len(np.unique(j // 2))
+                        tot["lines"] += len(np.unique(j // 8))
+    res = {name: float(v) for name, v in tot.items()}
+    res["time"], res["warps"] = time, len(warps)
     return res
 
 
@@ -183,7 +261,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warps", type=int, default=200, help="fluid warps sampled per PART")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--slab", action="store_true", help="cells in x order, lanes' cells trimmed to the row's x reach")
+    ap.add_argument("--reductions", action="store_true",
+                    help="the pair-once pass's reductions per warp instruction, without and with rotation")
     a = ap.parse_args(argv)
+    if a.reductions:
+        for f in a.parts:
+            for rotate in (False, True):
+                r = reductions(f, a.warps, a.seed, rotate)
+                n = max(r["instructions"], 1.0)
+                print(f"{f.name} t={r['time']:.3f} s{', rotated' if rotate else ''}: per reduction instruction "
+                      f"{r['lanes'] / n:.1f} lanes, {r['partners'] / n:.1f} partners, {r['sectors'] / n:.1f} "
+                      f"sectors, {r['lines'] / n:.1f} lines; lanes per partner {r['lanes'] / max(r['partners'], 1):.2f}")
+        return 0
     for f in a.parts:
         total = {}
         for kind in ("fluid", "bound"):

@@ -1,7 +1,9 @@
 """benchmarks/loop_model.py replays the force pass's neighbour loop on a PART: it must find exactly the pairs within 2h
 (the solver's culled rows of cells of h lose none, nor do cells trimmed to the x reach), and its counts must be
 consistent (a warp runs the pair terms at least neighbours / 32 times, and marking or queueing hits first only
-merges runs). A 2-D dam break at dp 0.05 on the CPU, 0.06 s (the column has started to move)."""
+merges runs); its replay of the pair-once pass's reductions must add each fluid pair once, rotated or not, and
+rotation must spread the lanes over more partners. A 2-D dam break at dp 0.05 on the CPU, 0.06 s (the column has
+started to move)."""
 
 from __future__ import annotations
 
@@ -36,3 +38,12 @@ def test_loop_model_finds_every_pair(tmp_path: Path, reference: Path) -> None:
         # a queue of depth 1 is the solver's loop; a run takes one hit per lane at most, so no queue beats the list
         queue = res["runs_queue"]
         assert queue[1] == res["runs"] and all(res["runs_whole"] <= q <= res["runs"] for q in queue.values())
+    # the pair-once replay: each fluid pair added once (to the partner), rotated or not
+    ff = d2[:, fluid] <= (2.0 * info.h) ** 2
+    once_pairs = (int(ff.sum()) - int(fluid.sum())) // 2
+    plain = loop_model.reductions(part_file, nwarps=10**6, seed=0)
+    rotated = loop_model.reductions(part_file, nwarps=10**6, seed=0, rotate=True)
+    for r in (plain, rotated):
+        assert r["lanes"] == once_pairs
+        assert r["lanes"] >= r["partners"] >= r["sectors"] >= r["lines"] > 0
+    assert rotated["lanes"] / rotated["partners"] < plain["lanes"] / plain["partners"]
