@@ -10,7 +10,9 @@ The run loop asks :meth:`PassChooser.mode` before every batch of steps and repor
 (the batch ends with a synchronisation) to :meth:`PassChooser.report`. Every ``probe_every`` steps a probe runs batches
 of at most ``probe_batch`` steps of each mode in turn, until each mode has ``probe_steps`` timed steps. A mode's first
 batch (graph capture, module load) and batches cut short by an output time are not timed. The fastest mode, if it
-beats the current one by more than ``margin``, is kept until the next probe.
+beats the current one by more than ``margin``, is kept until the next probe. A probe that has not timed enough steps
+after ``probe_every`` steps (e.g. with inlet zones, whose changing particle count has the step captured anew often)
+is given up, and the current mode kept.
 """
 
 from __future__ import annotations
@@ -46,7 +48,10 @@ class PassChooser:
     probes: list[Probe] = field(default_factory=list)
     steps_in: dict[str, int] = field(default_factory=dict)
     current: str = ""
+    #: probes given up (too few steps timed within probe_every steps)
+    abandoned: int = 0
     _since_probe: int = 0
+    _in_probe: int = 0  # steps run by the current probe
     _probing: bool = True  # the first probe runs at the start
     _timed: dict[str, list[float]] = field(default_factory=dict)
     _warm: set[str] = field(default_factory=set)
@@ -73,8 +78,10 @@ class PassChooser:
             self._since_probe += steps
             if self._since_probe >= self.probe_every:
                 self._probing = True
+                self._in_probe = 0
                 self._timed = {m: [0.0, 0.0] for m in self.modes}
             return
+        self._in_probe += steps
         if mode not in self._warm:
             self._warm.add(mode)  # its first batch captured the graph (and loaded the module)
             return
@@ -89,15 +96,20 @@ class PassChooser:
             self.probes.append(Probe(step, ms, self.current))
             self._probing = False
             self._since_probe = 0
+        elif self._in_probe >= self.probe_every:
+            self.abandoned += 1
+            self._probing = False
+            self._since_probe = 0
 
     def summary(self) -> str:
         """One line for Run.out: the share of the steps each mode ran and the last probe's figures."""
         total = sum(self.steps_in.values())
         if not self.probes:
-            return f"Force pass chosen by timing: no probe completed ({total:,} steps)"
+            return (f"Force pass chosen by timing: no probe completed ({total:,} steps, {self.abandoned} given up); "
+                    f"{self.current} ran")
         last = self.probes[-1]
         shares = ", ".join(f"{m} {self.steps_in[m] / total:.1%}" for m in self.modes) if total else "-"
         figures = ", ".join(f"{m} {last.ms[m]:.3f}" for m in self.modes)
         return (f"Force pass chosen by timing: steps {shares} of {total:,}; {len(self.probes)} "
                 f"probe{'s' if len(self.probes) != 1 else ''} every {self.probe_every:,} steps, the last at step "
-                f"{last.step:,}: {figures} ms per step")
+                f"{last.step:,}: {figures} ms per step" + (f"; {self.abandoned} given up" if self.abandoned else ""))

@@ -47,14 +47,18 @@ def test_chooser_probes_every_pass_and_keeps_the_fastest():
 
 
 def test_chooser_ignores_cut_batches():
-    """A batch cut short by an output time (or one that captured a graph) is not timed: a probe of such batches only
-    does not end."""
-    ch = PassChooser((GATHER, ONCE), probe_steps=8, probe_batch=4)
+    """A batch cut short by an output time (or one that captured a graph) is not timed: a probe of such batches does
+    not end until probe_every steps have run, and is then given up, keeping the current mode."""
+    ch = PassChooser((GATHER, ONCE), probe_every=100, probe_steps=8, probe_batch=4)
     for _ in range(20):
         mode, cap = ch.mode()
         ch.report(mode, cap, 1.0, complete=False, step=0)
     assert not ch.probes and ch.mode()[1] == 4
-    assert "no probe completed" in ch.summary()
+    for _ in range(5):
+        mode, cap = ch.mode()
+        ch.report(mode, cap, 1.0, complete=False, step=0)
+    assert not ch.probes and ch.abandoned == 1 and ch.mode() == (GATHER, None)
+    assert "no probe completed" in ch.summary() and "1 given up" in ch.summary()
 
 
 def test_auto_run_switches_passes_and_matches_the_gather_pass(device):
