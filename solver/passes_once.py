@@ -20,7 +20,9 @@ Where the arrays go (no bytes beyond the gather pass's, but one bit per cell):
 
 With ``ForceTuning.once_rows`` other than ``"all"`` only the fluid pairs of some stencil rows are computed once
 (:func:`once_row_mask`); a row outside the set, and its mirror, is summed from both sides as in the gather pass, without
-atomics: fewer reductions for more pair terms.
+atomics: fewer reductions for more pair terms. With ``ForceTuning.rotate`` each thread takes every cell of
+candidates from its own place (its index mod 8, then the cell's start): the lanes of one cell, which walk the same
+candidates, then add to different partners at once instead of ~3.7 to each.
 
 Supported: artificial viscosity, no SPS, no shifting, a kernel without tensile correction (Wendland), DBC, the row
 loop, no periodic axis (:func:`pairs_once_unsupported` says why not otherwise).
