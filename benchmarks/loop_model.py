@@ -269,9 +269,10 @@ def main(argv: list[str] | None = None) -> int:
             for rotate in (False, True):
                 r = reductions(f, a.warps, a.seed, rotate)
                 n = max(r["instructions"], 1.0)
+                per = r["lanes"] / max(r["partners"], 1.0)
                 print(f"{f.name} t={r['time']:.3f} s{', rotated' if rotate else ''}: per reduction instruction "
                       f"{r['lanes'] / n:.1f} lanes, {r['partners'] / n:.1f} partners, {r['sectors'] / n:.1f} "
-                      f"sectors, {r['lines'] / n:.1f} lines; lanes per partner {r['lanes'] / max(r['partners'], 1):.2f}")
+                      f"sectors, {r['lines'] / n:.1f} lines; lanes per partner {per:.2f}")
         return 0
     for f in a.parts:
         total = {}

@@ -22,8 +22,6 @@ from dataclasses import dataclass, field
 #: the passes by name: every particle sums all its neighbours; each pair once (solver.passes_once); each pair of the
 #: other z planes' rows once, the rest from both sides (ForceTuning.once_rows "z")
 GATHER, ONCE, ONCE_Z = "all", "once", "once_z"
-#: the order the passes are probed and named in
-PASS_ORDER = (GATHER, ONCE, ONCE_Z)
 
 
 @dataclass

@@ -40,7 +40,7 @@ from .passes import (
     prepare_interaction,
     shifting_displacement,
 )
-from .pass_choice import GATHER, ONCE, ONCE_Z, PASS_ORDER, PassChooser
+from .pass_choice import GATHER, ONCE, ONCE_Z, PassChooser
 from .passes_once import (
     finish_pairs_once,
     mark_wall_cells,
@@ -211,6 +211,25 @@ def _search_grid(dmin: np.ndarray, dmax: np.ndarray, config: SolverConfig, tunin
         return CellGrid(dmin, dmax, 2.0 * config.constants.h, config.constants.dim, config.periodic.axes, 1, extent)
 
 
+def _force_passes(config: SolverConfig, shifting: Any, cells: CellGrid, tuning: ForceTuning,
+                  pairs_once: bool) -> dict[str, tuple[Any, bool]]:
+    """The force passes a run builds, by name (solver.pass_choice's names, in its order): (kernel, whether it is a
+    pair-once pass). The gather pass "all" unless the pair-once pass "once" (``tuning.once_rows``) replaces it; with
+    ``tuning.pairs`` "auto" both, and the "z" split "once_z" when "once" computes every row once."""
+    args = (config.smoothing, config.viscosity, config.ddt)
+    dim, div = config.constants.dim, cells.cell_div
+    auto = pairs_once and tuning.pairs == "auto"
+    passes: dict[str, tuple[Any, bool]] = {}
+    if not pairs_once or auto:
+        passes[GATHER] = (force_pass(*args, shifting, config.boundary_option, dim, div, tuning, cells.periodic), False)
+    if pairs_once:
+        passes[ONCE] = (pairs_once_pass(*args, config.boundary_option, dim, div, tuning), True)
+        if auto and tuning.once_rows == "all":
+            split = dataclasses.replace(tuning, once_rows="z")
+            passes[ONCE_Z] = (pairs_once_pass(*args, config.boundary_option, dim, div, split), True)
+    return passes
+
+
 class Simulation:
     """One run of the engine on a Warp device.
 
@@ -218,8 +237,8 @@ class Simulation:
     ``cells`` (:class:`CellGrid`), ``neighbours`` (:class:`CellSort`, with ``begin``), ``ctl_i``/``ctl_f`` (device
     control block, indices in :mod:`solver.state`), ``dt_array`` (1-element float64 device view of the current dt),
     ``passes`` (the force passes built, by name; ``pass_now``: the one the next step runs; ``chooser`` with
-    ForceTuning.pairs "auto") and the parameter structs ``force_params``, ``kernel_params``, ``visco_params``, ``ddt_params``,
-    ``shift_params``, ``eos_params``, ``integrator``, ``timestep``.
+    ForceTuning.pairs "auto") and the parameter structs ``force_params``, ``kernel_params``, ``visco_params``,
+    ``ddt_params``, ``shift_params``, ``eos_params``, ``integrator``, ``timestep``.
 
     Zones: objects with optional ``extra_capacity`` (int, particles they may add), ``setup(sim)`` (after allocation,
     before the first sort), ``before_step(sim, dt)`` and ``after_step(sim, dt)`` (``dt`` = ``dt_array``, read on the
@@ -333,27 +352,11 @@ class Simulation:
         #: the pair-once pass's DDT is cancelled by wall neighbours (DBC with Molteni or Fourtakas)
         self.pairs_once_cancel = self.pairs_once and config.ddt.enabled and config.ddt.wall_rule(
             config.boundary_option.wall_kind) == "cancel"
-        #: the force passes built, by name: (kernel, whether it is a pair-once pass). "all" the gather pass, "once"
-        #: the pair-once pass (tuning.once_rows); with "auto" all of them and the split "once_z", the faster by
-        #: timing (solver.pass_choice, ``chooser``)
-        self.passes: dict[str, tuple[Any, bool]] = {}
-        self.chooser: PassChooser | None = None
-        auto = self.pairs_once and self.tuning.pairs == "auto"
-        if self.pairs_once:
-            def once_pass(rows: str) -> Any:
-                tuning = dataclasses.replace(self.tuning, once_rows=rows)
-                return pairs_once_pass(config.smoothing, config.viscosity, config.ddt, config.boundary_option, c.dim,
-                                       self.cells.cell_div, tuning)
-            self.passes[ONCE] = (once_pass(self.tuning.once_rows), True)
-            if auto and self.tuning.once_rows == "all":
-                self.passes[ONCE_Z] = (once_pass("z"), True)
-        if not self.pairs_once or auto:
-            self.passes[GATHER] = (force_pass(config.smoothing, config.viscosity, config.ddt, shifting,
-                                              config.boundary_option, c.dim, self.cells.cell_div, self.tuning,
-                                              self.cells.periodic), False)
-        if auto:
-            self.chooser = PassChooser(tuple(sorted(self.passes, key=PASS_ORDER.index)))
-        self.pass_now = GATHER if GATHER in self.passes else ONCE
+        #: the force passes built, by name (:func:`_force_passes`); ``pass_now`` names the next step's; with
+        #: "auto" the ``chooser`` picks it by timing (solver.pass_choice)
+        self.passes = _force_passes(config, shifting, self.cells, self.tuning, self.pairs_once)
+        self.chooser = PassChooser(tuple(self.passes)) if len(self.passes) > 1 else None
+        self.pass_now = next(iter(self.passes))
         self.once_blocks = once_launch_blocks(self.tuning) if self.pairs_once else 0
         self.gather_blocks = launch_blocks(self.tuning, config.viscosity, shifting)
         self.use_shift = int(shifting.enabled)

@@ -180,8 +180,8 @@ def _fluid_cell_marks(sim) -> np.ndarray:
 def test_pairs_once_agrees_with_the_gather_pass(device, dim):
     """Each pair computed once, the partner's share added by atomics (ForceTuning.pairs "once"), gives the gather
     pass's interaction, with every row computed once and with only some (``once_rows`` "z", "outer": the others
-    summed from both sides), and with each thread's candidates in its own order (``rotate``): acceleration and drho/dt of every particle (walls included: their continuity comes from
-    the fluid's scatter) within 1e-5 of the largest value (float32 sums in another order, as the loop tests above);
+    summed from both sides), and with each thread's candidates in its own order (``rotate``): acceleration and
+    drho/dt of every particle (walls included: their continuity comes from the fluid's scatter) within 1e-5 of the largest value (float32 sums in another order, as the loop tests above);
     the DDT part alone (DDT on minus off, Molteni and Fourtakas, whose wall neighbours cancel it, and Fourtakas full,
     whose walls are skipped) within 1e-4 of its largest value (it is ~1 % of drho/dt here, so it carries more of
     the continuity sum's rounding); the viscous dt term's maximum, which the pair-once pass puts straight into the dt
