@@ -46,6 +46,31 @@ def _gap(p: np.ndarray, o: int, size: float) -> np.ndarray:
     return np.maximum(0.0, np.maximum(o * size - p, p - (o + 1) * size))
 
 
+def _row_cells(pl: np.ndarray, ca: np.ndarray, dy: int, dz: int, h: float, ks2: float, dims: np.ndarray, space: int,
+               begin: np.ndarray, from_own: bool = False) -> tuple:
+    """The lanes' culled cells of stencil row (dy, dz) in key space ``space`` (up to 5 per lane, as the solver's row
+    window; ``from_own``: from the lane's own cell on, as the pair-once pass's own row): (ok, x0, x1, row, valid, kc,
+    b0, b1, rx): whether the row is in reach, its first and last x cell, its first key, which of the 5 cells are the
+    lane's, their keys and particle ranges, and the x reach rx."""
+    g2 = _gap(pl[:, 1], dy, h) ** 2 + _gap(pl[:, 2], dz, h) ** 2
+    rx = np.sqrt(np.maximum(ks2 - g2, 0.0))
+    x0 = np.maximum(np.floor((pl[:, 0] - rx) / h).astype(np.int64), -2)
+    if from_own:
+        x0 = np.zeros_like(x0)
+    x0 = x0 + ca[:, 0]
+    x1 = np.minimum(np.floor((pl[:, 0] + rx) / h).astype(np.int64), 2) + ca[:, 0]
+    y, z = ca[:, 1] + dy, ca[:, 2] + dz
+    ok = (g2 <= ks2) & (y >= 0) & (y < dims[1]) & (z >= 0) & (z < dims[2])
+    x0, x1 = np.maximum(x0, 0), np.minimum(x1, dims[0] - 1)
+    ok &= x0 <= x1
+    row = space + dims[0] * (np.where(ok, y, 0) + dims[1] * np.where(ok, z, 0))
+    cells = np.arange(5)
+    valid = ok[:, None] & (cells[None, :] <= (x1 - x0)[:, None])
+    kc = np.where(valid, (row + x0)[:, None] + cells[None, :], 0)  # the lane's c-th cell of the row
+    nkeys = len(begin) - 1
+    return ok, x0, x1, row, valid, kc, begin[kc], begin[np.minimum(kc + 1, nkeys)], rx
+
+
 #: queue depths counted by :func:`model` (1 is the solver's loop)
 QUEUE_DEPTHS = (1, 2, 3, 4)
 
@@ -104,22 +129,9 @@ def model(part_file: Path, nwarps: int, seed: int, kind: str = "fluid", slab: bo
             for dy in range(-2, 3):
                 unit = np.zeros(len(lanes), np.int64)
                 for space in ((nct, 0) if kind == "fluid" else (nct,)):  # each unit's fluid, then its boundary
-                    g2 = _gap(pl[:, 1], dy, h) ** 2 + _gap(pl[:, 2], dz, h) ** 2
-                    rx = np.sqrt(np.maximum(ks2 - g2, 0.0))
-                    x0 = np.maximum(np.floor((pl[:, 0] - rx) / h).astype(np.int64), -2) + ca[:, 0]
-                    x1 = np.minimum(np.floor((pl[:, 0] + rx) / h).astype(np.int64), 2) + ca[:, 0]
-                    y, z = ca[:, 1] + dy, ca[:, 2] + dz
-                    ok = (g2 <= ks2) & (y >= 0) & (y < dims[1]) & (z >= 0) & (z < dims[2])
-                    x0, x1 = np.maximum(x0, 0), np.minimum(x1, dims[0] - 1)
-                    ok &= x0 <= x1
+                    ok, x0, x1, row, valid, kc, b0, b1, rx = _row_cells(pl, ca, dy, dz, h, ks2, dims, space, begin)
                     if not ok.any():
                         continue
-                    row = space + dims[0] * (np.where(ok, y, 0) + dims[1] * np.where(ok, z, 0))
-                    cells = np.arange(5)
-                    kc = (row + x0)[:, None] + cells[None, :]  # the lane's c-th cell of the row
-                    valid = ok[:, None] & (cells[None, :] <= (x1 - x0)[:, None])
-                    kc = np.where(valid, kc, 0)
-                    b0, b1 = begin[kc], begin[np.minimum(kc + 1, 2 * nct)]
                     n = np.where(valid, b1 - b0, 0)
                     end = np.where(ok, begin[np.minimum(row + x1 + 1, 2 * nct)], 0)
                     # cell steps the while loop takes: up to the last cell that starts before the unit's end
@@ -209,23 +221,9 @@ def reductions(part_file: Path, nwarps: int, seed: int, rotate: bool = False) ->
                 if dz < 0 or (dz == 0 and dy < 0):
                     continue  # the rows behind: their particles take the pair
                 own = dz == 0 and dy == 0
-                g2 = _gap(pl[:, 1], dy, h) ** 2 + _gap(pl[:, 2], dz, h) ** 2
-                rx = np.sqrt(np.maximum(ks2 - g2, 0.0))
-                x0 = np.zeros(len(lanes), np.int64) if own else np.maximum(
-                    np.floor((pl[:, 0] - rx) / h).astype(np.int64), -2)
-                x0 = x0 + ca[:, 0]
-                x1 = np.minimum(np.floor((pl[:, 0] + rx) / h).astype(np.int64), 2) + ca[:, 0]
-                y, z = ca[:, 1] + dy, ca[:, 2] + dz
-                ok = (g2 <= ks2) & (y >= 0) & (y < dims[1]) & (z >= 0) & (z < dims[2])
-                x0, x1 = np.maximum(x0, 0), np.minimum(x1, dims[0] - 1)
-                ok &= x0 <= x1
+                ok, _, _, _, valid, _, b0, b1, _ = _row_cells(pl, ca, dy, dz, h, ks2, dims, nct, begin, from_own=own)
                 if not ok.any():
                     continue
-                row = nct + dims[0] * (np.where(ok, y, 0) + dims[1] * np.where(ok, z, 0))
-                cells = np.arange(5)
-                valid = ok[:, None] & (cells[None, :] <= (x1 - x0)[:, None])
-                kc = np.where(valid, (row + x0)[:, None] + cells[None, :], 0)
-                b0, b1 = begin[kc], begin[np.minimum(kc + 1, 2 * nct)]
                 if own:  # the own cell from the particle on
                     b0[:, 0] = np.where(valid[:, 0], np.maximum(b0[:, 0], lanes + 1), b0[:, 0])
                 n = np.where(valid, np.maximum(b1 - b0, 0), 0)
