@@ -385,16 +385,17 @@ def _loop(req, cfg, sim, writer, runlog, progress, blocks, info, head, restart_s
     runlog(f'OutputDataDir="{dirdata}"')
     runlog(f"Device: {device} ({device_name(device)})")
     t = sim.tuning
-    once, nblocks = "", sim.gather_blocks
-    if sim.pairs_once:
-        once = (", each pair once" + ("" if t.once_rows == "all" else f" in the rows '{t.once_rows}'")
-                + (", candidates rotated" if t.rotate else ""))
-        nblocks = sim.once_blocks
-        if sim.chooser is not None:
-            once = (f", the fastest of the passes {' / '.join(sim.chooser.modes)} by timing every "
-                    f"{sim.chooser.probe_every:,} steps")
-    bounds = (f"(256, {nblocks})" if nblocks else "none") + (
-        f" / (256, {sim.gather_blocks})" if sim.chooser is not None else "")
+    once = ""
+    if sim.chooser is not None:
+        once = (f", the fastest of the passes {' / '.join(sim.chooser.modes)} by timing every "
+                f"{sim.chooser.probe_every:,} steps")
+    elif sim.pairs_once:
+        once = ", each pair once" + ("" if t.once_rows == "all" else f" in the rows '{t.once_rows}'")
+    if sim.pairs_once and t.rotate:
+        once += ", candidates rotated"
+    # launch bounds of each pass built, in the order of sim.passes
+    nblocks = [sim.once_blocks if is_once else sim.gather_blocks for _, is_once in sim.passes.values()]
+    bounds = " / ".join(dict.fromkeys(f"(256, {b})" if b else "none" for b in nblocks))
     runlog(f"Force pass: {t.loop} loop, search cells of {'2h' if sim.cells.cell_div == 1 else 'h'}"
            f"{', culled' if t.cull else ''}{once}; CUDA fast math {'on' if t.fast_math else 'off'}, launch bounds "
            + bounds + " (WARPSPH_FORCE_TUNING, docs/SOLVER.md)")

@@ -404,8 +404,8 @@ class Simulation:
             nwords = (self.cells.nct + 31) // 32
             if walls_fixed:
                 self.wall_cells = wp.zeros(nwords, dtype=wp.uint32, device=self.device)
-                if st.n:
-                    wp.launch(mark_wall_cells, st.n, [self.cells.grid, st.pos, self.ctl_i, self.wall_cells],
+                if self.nbound:
+                    wp.launch(mark_wall_cells, self.nbound, [self.cells.grid, st.pos, self.ctl_i, self.wall_cells],
                               device=self.device)
             else:
                 self.wall_cells = wp.full(nwords, 0xFFFFFFFF, dtype=wp.uint32, device=self.device)
