@@ -87,7 +87,9 @@ class ForceTuning:
             The neighbour set is the same; only the candidates visited change. CellMode keeps its own meaning
             (MovLimit = 0.9 Scell). A periodic axis too short for cells of h falls back to cells of 2h.
 
-    The defaults are the fastest combination measured (docs/PERFORMANCE.md, SPHERIC Test 2 on an H100).
+    The defaults are the fastest combination measured (docs/PERFORMANCE.md, SPHERIC Test 2 on an H100): on CUDA the
+    pair-once pass with the "z" split, which adds by atomics, so two CUDA runs agree to float rounding, not bit for bit
+    (:func:`reproducible`).
     """
 
     loop: str = "rows"
@@ -96,8 +98,8 @@ class ForceTuning:
     search_div: int = 2
     cull: bool = True
     grid: str = "case"
-    pairs: str = "all"
-    once_rows: str = "all"
+    pairs: str = "once"
+    once_rows: str = "z"
     rotate: bool = False
 
     def __post_init__(self) -> None:
@@ -145,14 +147,28 @@ def launch_blocks(tuning: ForceTuning, visc, shift) -> int:
     return 5 if shift.enabled else 6
 
 
-#: the measured-fastest tuning on CUDA (the dataclass defaults)
+#: the measured-fastest tuning on CUDA (the dataclass defaults): the pair-once pass with the "z" split. SPHERIC Test 2
+#: at dp 0.006 on an H100, interaction 5.26 -> 4.81 ms over the first steps and 7.00 -> 6.04 from the 0.75-s PART
+#: against the gather pass on the same machine; the run through the command line 7.20 ms per step over 0-2 s (the gather
+#: pass on another H100: 8.06; docs/PERFORMANCE.md)
 DEFAULT_TUNING = ForceTuning()
 #: on Warp's CPU device: no culling (its square root and divisions per row cost more there than the skipped
 #: candidates save: pump case at dp 0.02 133 -> 110 ms per step, SPHERIC at dp 0.04 71-87 -> 64-69; same pairs), and
-#: each pair computed once where the options allow it (no atomics to pay on the CPU: SPHERIC at dp 0.04 interaction
-#: 73.8 -> 37.2 ms, and 44.3 -> 24.3 on a quieter run after 73a7861; the 2-D dam break at dp 0.02 5.6 -> 4.0 ms per
-#: step)
-CPU_TUNING = dataclasses.replace(DEFAULT_TUNING, cull=False, pairs="once")
+#: each pair of every row computed once where the options allow it (no atomics to pay on the CPU: SPHERIC at dp 0.04
+#: interaction 73.8 -> 37.2 ms, and 44.3 -> 24.3 on a quieter run after 73a7861; the 2-D dam break at dp 0.02 5.6 ->
+#: 4.0 ms per step)
+CPU_TUNING = dataclasses.replace(DEFAULT_TUNING, cull=False, pairs="once", once_rows="all")
+
+
+def reproducible(tuning: ForceTuning, device: Any) -> ForceTuning:
+    """``tuning`` with a force pass whose sums come in a fixed order on ``device``, so that two runs (or a run and
+    its restart) are bit-identical: on CUDA the gather pass instead of the pair-once pass, whose atomics add a
+    partner's share in whatever order the threads come. Warp's CPU device runs one thread at a time, so every pass
+    is reproducible there and ``tuning`` is returned as it is. (``WARPSPH_FORCE_TUNING=pairs=all`` does the same
+    for a command-line run.)"""
+    if wp.get_device(device).is_cpu or tuning.pairs == "all":
+        return tuning
+    return dataclasses.replace(tuning, pairs="all")
 
 
 def default_tuning(device: Any = None) -> ForceTuning:

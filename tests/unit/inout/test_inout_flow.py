@@ -17,6 +17,7 @@ from inout_cases import duct, parse, pipe_tank, zone_text
 
 from solver.inout import DeliverOptions, InOutZones
 from solver.inout_measure import ControlPlane, FluidCounter
+from solver.passes import default_tuning, reproducible
 from solver.run import Simulation
 
 DP = 0.01
@@ -178,12 +179,12 @@ def test_one_cell_sort_per_step_with_zones(device):
     assert calls == [True, True, True], calls
 
 
-def _duct_sim(device, mode="deliver", options=None, params=None):
+def _duct_sim(device, mode="deliver", options=None, params=None, tuning=None):
     cfg, init, g = duct(dp=DP, length=0.3, u=0.5, params={"TimeMax": "0.01", "TimeOut": "0.01", **(params or {})})
     text = (zone_text(g["xin"], g["z0"], g["z1"], 1, '<velocity v="0.5"/>')
             + zone_text(g["xout"], g["z0"], g["z1"], -1, '<velocity v="-0.5"/>', treat=1, rhop=2))
     zones = InOutZones(parse(text), mode=mode, config=cfg, options=options)
-    return Simulation(cfg, init, device, zones=[zones]), cfg
+    return Simulation(cfg, init, device, zones=[zones], tuning=tuning), cfg
 
 
 def test_step_graphs_with_zones_match_plain_replay(device):
@@ -192,10 +193,11 @@ def test_step_graphs_with_zones_match_plain_replay(device):
     actually captured (the duct's outlet removes and its inlet releases particles, so records change under way).
     Two plain runs are bit-identical too: the zones' lists (new buffer particles and their ids, the fluid near the
     outlet whose density is extrapolated) are built in row order, not in the order of an atomic counter, which on
-    CUDA changes from run to run (solver.compaction; before, two CUDA runs differed from the first step on)."""
+    CUDA changes from run to run (solver.compaction; before, two CUDA runs differed from the first step on), and the
+    force pass adds no atomics (:func:`solver.passes.reproducible`)."""
     runs = []
     for use_graph in (True, False, False):
-        sim, _ = _duct_sim(device)
+        sim, _ = _duct_sim(device, tuning=reproducible(default_tuning(device), device))
         sim.use_graph = use_graph
         captured = []
         real_capture = sim._capture
@@ -256,7 +258,8 @@ def test_release_shift_parameter():
 def test_held_walls_sort_with_zones(device, mode):
     """The sort that leaves the walls in place (CellSort.hold_boundary) with zones that add, release, convert and
     delete particles every step and a snapshot that cuts the tail: the run is bit-identical to the one sorting every
-    row (order, ids, positions, velocities, densities, begin[])."""
+    row (order, ids, positions, velocities, densities, begin[]); the force pass adds no atomics on CUDA
+    (:func:`solver.passes.reproducible`)."""
     u = 0.5
     cfg, init, g = duct(dp=DP, length=0.2, u=u, params={"TimeMax": "1"})
     text = (zone_text(g["xin"], g["z0"], g["z1"], 1, f'<velocity v="{u}"/>', refill=1, treat=2)
@@ -264,7 +267,7 @@ def test_held_walls_sort_with_zones(device, mode):
     runs = []
     for release in (False, True):
         zones = InOutZones(parse(text), mode=mode, config=cfg)
-        sim = Simulation(cfg, init, device, zones=[zones])
+        sim = Simulation(cfg, init, device, zones=[zones], tuning=reproducible(default_tuning(device), device))
         if release:
             sim.neighbours.release()
         runs.append((sim, zones))

@@ -70,7 +70,7 @@ def test_auto_run_switches_passes_and_matches_the_gather_pass(device):
     runs = {}
     for pairs in ("all", "auto"):
         cfg, ini = tank_case(dim=2, nx=12, nz=8, params=params)
-        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(pairs=pairs))
+        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(pairs=pairs, once_rows="all"))
         if pairs == "auto":
             assert sim.chooser is not None and sim.chooser.modes == (GATHER, ONCE, ONCE_Z) == tuple(sorted(sim.passes))
             sim.chooser = PassChooser(sim.chooser.modes, probe_every=6, probe_steps=2, probe_batch=1, margin=0.0)
@@ -85,3 +85,11 @@ def test_auto_run_switches_passes_and_matches_the_gather_pass(device):
     order, order_ref = np.argsort(last.idp), np.argsort(ref.idp)
     assert np.abs(last.pos[order] - ref.pos[order_ref]).max() < 1e-6 * 0.3
     assert np.abs(last.rhop[order] - ref.rhop[order_ref]).max() < 1e-3
+
+
+def test_auto_with_the_default_split_times_it_against_the_gather_pass(device):
+    """With the default ``once_rows`` "z" the pair-once pass is already the split: auto builds it and the gather
+    pass only (no third pass)."""
+    cfg, ini = tank_case(dim=2, nx=8, nz=6)
+    sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(pairs="auto"))
+    assert sim.tuning.once_rows == "z" and tuple(sorted(sim.passes)) == (GATHER, ONCE) == sim.chooser.modes

@@ -65,7 +65,7 @@ def test_row_and_cell_loops_agree(device, dim, mode):
     out = {}
     for loop, cull in (("cells", False), ("rows", False), ("cells", True), ("rows", True)):
         cfg, ini = tank_case(dim=dim, nx=12, nz=8, ny=5, params={"DensityDT": "1", "CellMode": mode})
-        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(loop=loop, search_div=0, cull=cull))
+        sim = Simulation(cfg, ini, device=device, tuning=ForceTuning(loop=loop, search_div=0, cull=cull, pairs="all"))
         assert sim.cells.cell_div == (2 if mode == "half" else 1)
         sim.interact()
         out[loop, cull] = sim.state.download("acerho").astype(np.float64)
@@ -135,15 +135,31 @@ def test_default_tuning_from_the_environment(monkeypatch):
     assert default_tuning() == DEFAULT_TUNING == ForceTuning()
     # Warp's CPU device does not cull and computes each pair once (both measured faster there); the variable still
     # overrides field by field
-    assert default_tuning("cpu") == CPU_TUNING == ForceTuning(cull=False, pairs="once")
+    assert default_tuning("cpu") == CPU_TUNING == ForceTuning(cull=False, pairs="once", once_rows="all")
+    # on CUDA each pair once with the "z" split (measured fastest on an H100)
+    assert (DEFAULT_TUNING.pairs, DEFAULT_TUNING.once_rows) == ("once", "z")
     monkeypatch.setenv("WARPSPH_FORCE_TUNING", "fast_math=0,search_div=1")
     assert default_tuning() == ForceTuning(fast_math=False, search_div=1)
-    assert default_tuning("cpu") == ForceTuning(fast_math=False, search_div=1, cull=False, pairs="once")
-    monkeypatch.setenv("WARPSPH_FORCE_TUNING", "cull=1,pairs=all")
+    assert default_tuning("cpu") == ForceTuning(fast_math=False, search_div=1, cull=False, pairs="once",
+                                                once_rows="all")
+    monkeypatch.setenv("WARPSPH_FORCE_TUNING", "cull=1,once_rows=z")
     assert default_tuning("cpu") == DEFAULT_TUNING
     monkeypatch.setenv("WARPSPH_FORCE_TUNING", "loop=tiles")
     with pytest.raises(ConfigError, match="WARPSPH_FORCE_TUNING='loop=tiles'"):
         default_tuning()
+
+
+def test_reproducible_tuning(device):
+    """A run that must repeat bit for bit gets the gather pass on CUDA (the pair-once pass adds by atomics); on Warp's
+    CPU device, which runs one thread at a time, every pass repeats, so the tuning is kept."""
+    from solver.passes import DEFAULT_TUNING, ForceTuning, reproducible
+
+    got = reproducible(DEFAULT_TUNING, device)
+    if device == "cpu":
+        assert got is DEFAULT_TUNING
+    else:
+        assert got == ForceTuning(pairs="all", once_rows=DEFAULT_TUNING.once_rows)
+    assert reproducible(ForceTuning(pairs="all"), device) == ForceTuning(pairs="all")
 
 
 def _stirred_tank(dim: int, ddt: str, pairs: str, device, params: dict[str, str] | None = None, **tuning):

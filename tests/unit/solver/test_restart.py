@@ -3,7 +3,9 @@
 Why bit-identical is possible: every Part file stores the float64 positions, the Verlet n-1 state and step counter
 (and the SPS stress), the map limits stay those of the original run, and the arrays keep the engine's cell order, so
 the restarted engine repeats exactly the same floating-point operations in the same order. On the GPU the same holds
-for one device and one Warp build (no atomics in the force pass); across devices only to float32 rounding.
+for one device and one Warp build with a force pass without atomics (``WARPSPH_FORCE_TUNING=pairs=all``, which the
+test sets there: CUDA's default pair-once pass adds in the order the threads come); across devices only to float32
+rounding.
 """
 
 from __future__ import annotations
@@ -30,8 +32,11 @@ def _by_id(path: Path):
 
 
 @pytest.mark.parametrize("algorithm", [1, 2])
-def test_restart_equals_uninterrupted(tmp_path: Path, device: str, algorithm: int) -> None:
+def test_restart_equals_uninterrupted(tmp_path: Path, device: str, algorithm: int,
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
     """Restart from PART 2 of 4 (Verlet across an Euler step, and Symplectic): PART 4 is identical."""
+    if device != "cpu":
+        monkeypatch.setenv("WARPSPH_FORCE_TUNING", "pairs=all")
     cf = cases.dam_break_2d(tmp_path / "case", dp=0.1, tmax=0.04, tout=0.01, params={"VerletSteps": "10"})
     full = run_case(cf.base, tmp_path / "full", device=device, StepAlgorithm=algorithm)
     assert full.parts == 5
