@@ -82,7 +82,8 @@ class ForceTuning:
             mod 8, wrapping round): the lanes of a warp in one cell then add to different partners at the same time.
             Without it ~3.7 lanes add to each partner of a warp's reduction (SPHERIC at dp 0.02), all at one L2
             address. The same pairs in another order; each cell in two ranges. Without spills in the loops only at
-            ``min_blocks=4``.
+            ``min_blocks=4``. Slower on an H100 (SPHERIC at dp 0.006: interaction 7.74 ms, 6.49 at
+            ``min_blocks=4``, against 6.21 without it).
         search_div: cells per 2h of the neighbour-search grid: 2 (cells of h), 1 (cells of 2h) or 0 (as CellMode).
             The neighbour set is the same; only the candidates visited change. CellMode keeps its own meaning
             (MovLimit = 0.9 Scell). A periodic axis too short for cells of h falls back to cells of 2h.
