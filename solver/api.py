@@ -386,11 +386,12 @@ def _loop(req, cfg, sim, writer, runlog, progress, blocks, info, head, restart_s
     runlog(f"Device: {device} ({device_name(device)})")
     t = sim.tuning
     once = ""
+    rows = "" if t.once_rows == "all" else f" in the rows '{t.once_rows}'"
     if sim.chooser is not None:
         once = (f", the fastest of the passes {' / '.join(sim.chooser.modes)} by timing every "
-                f"{sim.chooser.probe_every:,} steps")
+                f"{sim.chooser.probe_every:,} steps (each pair once{rows})")
     elif sim.pairs_once:
-        once = ", each pair once" + ("" if t.once_rows == "all" else f" in the rows '{t.once_rows}'")
+        once = ", each pair once" + rows
     if sim.pairs_once and t.rotate:
         once += ", candidates rotated"
     # launch bounds of each pass built, in the order of sim.passes

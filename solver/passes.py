@@ -161,12 +161,13 @@ DEFAULT_TUNING = ForceTuning()
 CPU_TUNING = dataclasses.replace(DEFAULT_TUNING, cull=False, pairs="once", once_rows="all")
 
 
-def reproducible(tuning: ForceTuning, device: Any) -> ForceTuning:
-    """``tuning`` with a force pass whose sums come in a fixed order on ``device``, so that two runs (or a run and
-    its restart) are bit-identical: on CUDA the gather pass instead of the pair-once pass, whose atomics add a
-    partner's share in whatever order the threads come. Warp's CPU device runs one thread at a time, so every pass
-    is reproducible there and ``tuning`` is returned as it is. (``WARPSPH_FORCE_TUNING=pairs=all`` does the same
-    for a command-line run.)"""
+def reproducible(device: Any, tuning: ForceTuning | None = None) -> ForceTuning:
+    """``tuning`` (default: :func:`default_tuning` of ``device``) with a force pass whose sums come in a fixed order
+    on ``device``, so that two runs (or a run and its restart) are bit-identical: on CUDA the gather pass instead of
+    the pair-once pass, whose atomics add a partner's share in whatever order the threads come. Warp's CPU device runs
+    one thread at a time, so every pass is reproducible there and ``tuning`` is returned as it is.
+    (``WARPSPH_FORCE_TUNING=pairs=all`` does the same for a command-line run.)"""
+    tuning = default_tuning(device) if tuning is None else tuning
     if wp.get_device(device).is_cpu or tuning.pairs == "all":
         return tuning
     return dataclasses.replace(tuning, pairs="all")

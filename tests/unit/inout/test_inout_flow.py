@@ -17,7 +17,7 @@ from inout_cases import duct, parse, pipe_tank, zone_text
 
 from solver.inout import DeliverOptions, InOutZones
 from solver.inout_measure import ControlPlane, FluidCounter
-from solver.passes import default_tuning, reproducible
+from solver.passes import reproducible
 from solver.run import Simulation
 
 DP = 0.01
@@ -197,7 +197,7 @@ def test_step_graphs_with_zones_match_plain_replay(device):
     force pass adds no atomics (:func:`solver.passes.reproducible`)."""
     runs = []
     for use_graph in (True, False, False):
-        sim, _ = _duct_sim(device, tuning=reproducible(default_tuning(device), device))
+        sim, _ = _duct_sim(device, tuning=reproducible(device))
         sim.use_graph = use_graph
         captured = []
         real_capture = sim._capture
@@ -267,7 +267,7 @@ def test_held_walls_sort_with_zones(device, mode):
     runs = []
     for release in (False, True):
         zones = InOutZones(parse(text), mode=mode, config=cfg)
-        sim = Simulation(cfg, init, device, zones=[zones], tuning=reproducible(default_tuning(device), device))
+        sim = Simulation(cfg, init, device, zones=[zones], tuning=reproducible(device))
         if release:
             sim.neighbours.release()
         runs.append((sim, zones))

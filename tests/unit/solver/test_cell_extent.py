@@ -16,7 +16,7 @@ from test_sort_hold import FIELDS
 
 from solver.config import Domain, DomainAxis
 from solver.neighbours import CellGrid
-from solver.passes import default_tuning, reproducible
+from solver.passes import reproducible
 from solver.run import Simulation
 
 
@@ -29,7 +29,7 @@ def with_headroom(cfg, percent: float = 50.0):
 def pair(cfg, ini, device, **tuning):
     """The run with cells over the case's particles and the one with cells over the whole domain (a force pass
     without atomics on CUDA: the comparison is bit for bit)."""
-    base = dataclasses.replace(reproducible(default_tuning(device), device), **tuning)
+    base = dataclasses.replace(reproducible(device), **tuning)
     case = Simulation(cfg, ini, device=device, tuning=base)
     domain = Simulation(cfg, ini, device=device, tuning=dataclasses.replace(base, grid="domain"))
     return case, domain

@@ -154,12 +154,13 @@ def test_reproducible_tuning(device):
     CPU device, which runs one thread at a time, every pass repeats, so the tuning is kept."""
     from solver.passes import DEFAULT_TUNING, ForceTuning, reproducible
 
-    got = reproducible(DEFAULT_TUNING, device)
+    got = reproducible(device, DEFAULT_TUNING)
     if device == "cpu":
         assert got is DEFAULT_TUNING
     else:
         assert got == ForceTuning(pairs="all", once_rows=DEFAULT_TUNING.once_rows)
-    assert reproducible(ForceTuning(pairs="all"), device) == ForceTuning(pairs="all")
+    assert reproducible(device, ForceTuning(pairs="all")) == ForceTuning(pairs="all")
+    assert reproducible(device).pairs == ("once" if device == "cpu" else "all")  # the device's default tuning
 
 
 def _stirred_tank(dim: int, ddt: str, pairs: str, device, params: dict[str, str] | None = None, **tuning):

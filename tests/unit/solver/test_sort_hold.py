@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from solver_cases import tank_case
 
-from solver.passes import default_tuning, reproducible
+from solver.passes import reproducible
 from solver.run import Simulation
 
 FIELDS = ("idp", "code", "pos", "velrho", "velrho_m1")
@@ -42,8 +42,8 @@ def test_held_walls_give_the_full_sort(device, dim):
     cfg, ini = tank_case(dim=dim, nx=12, nz=8, ny=4, params={"TimeOut": "0.005"})
     fluid = ini.idp >= cfg.particles.nfixed
     ini.vel[fluid] = (0.6, 0.1 if dim == 3 else 0.0, 0.3)
-    held = Simulation(cfg, ini, device=device, tuning=reproducible(default_tuning(device), device))
-    full = Simulation(cfg, ini, device=device, tuning=reproducible(default_tuning(device), device))
+    held = Simulation(cfg, ini, device=device, tuning=reproducible(device))
+    full = Simulation(cfg, ini, device=device, tuning=reproducible(device))
     full.neighbours.release()
     assert held.neighbours.held == cfg.particles.nfixed and full.neighbours.held == 0
     assert_same_run(held, full, 60)
@@ -57,8 +57,8 @@ def test_held_walls_with_exclusions(device):
     top = np.argmax(ini.pos[:, 2] + (ini.idp < cfg.particles.nfixed) * -1e9)
     ini.pos[top, 2] = ini.pos[:, 2].max()
     ini.vel[top] = (0.0, 0.0, 3.0)
-    held = Simulation(cfg, ini, device=device, tuning=reproducible(default_tuning(device), device))
-    full = Simulation(cfg, ini, device=device, tuning=reproducible(default_tuning(device), device))
+    held = Simulation(cfg, ini, device=device, tuning=reproducible(device))
+    full = Simulation(cfg, ini, device=device, tuning=reproducible(device))
     full.neighbours.release()
     assert_same_run(held, full, 40, snapshot_every=10)
     assert held.state.n == len(ini.idp) - 1
